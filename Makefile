@@ -1,0 +1,21 @@
+# Set-up and test in one command each; see README.md.
+PYTHON ?= python3
+VENV ?= .venv
+# torch==2.13.0 resolves to the CPU build stored on the project's machines. Elsewhere,
+# point it at a CPU wheel, e.g. make test TORCH="torch==2.13.0 --index-url <cpu-wheel-index>".
+TORCH ?= torch==2.13.0
+PYTEST_ARGS ?=
+STAMP := $(VENV)/.installed
+
+.PHONY: install test
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/python -m pip install --quiet $(TORCH)
+	$(VENV)/bin/python -m pip install --quiet -e ".[test]"
+	touch $@
+
+test: $(STAMP)
+	$(VENV)/bin/python -m pytest $(PYTEST_ARGS)

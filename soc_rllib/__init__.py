@@ -1,0 +1,10 @@
+"""State-Abstracted Option-Critic (SOC) and its baselines for Ray RLlib.
+
+Importing the package registers every environment name with gymnasium and
+with Ray's cluster-wide registry, so RLlib EnvRunners and Tune trials resolve
+them on any worker.
+"""
+
+from soc_rllib import envs  # noqa: F401  (registers the environment names)
+
+__version__ = "0.1.0"

@@ -1,0 +1,33 @@
+"""The thesis environments, registered by name for gymnasium, RLlib and Tune."""
+
+from soc_rllib.envs.minigrid import make_minigrid
+from soc_rllib.envs.moving_bandits import MovingBanditsEnv
+from soc_rllib.envs.registry import (
+    MOVING_BANDITS,
+    SPARSE_REACHER,
+    THESIS_MINIGRID,
+    allowed_config_keys,
+    check_env_config,
+    check_env_name,
+    env_names,
+    make_env,
+    register_all,
+)
+from soc_rllib.envs.sparse_reacher import SparseReacherEnv
+
+register_all()
+
+__all__ = [
+    "MOVING_BANDITS",
+    "SPARSE_REACHER",
+    "THESIS_MINIGRID",
+    "MovingBanditsEnv",
+    "SparseReacherEnv",
+    "allowed_config_keys",
+    "check_env_config",
+    "check_env_name",
+    "env_names",
+    "make_env",
+    "make_minigrid",
+    "register_all",
+]
