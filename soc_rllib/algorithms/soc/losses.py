@@ -1,0 +1,610 @@
+"""SOC losses and option-execution helpers as pure functions of tensors.
+
+Each function maps to one equation of the thesis (chapter 3.2, "OC with
+Entropy Maximization"); the docstrings cite it so the code can be read against
+the thesis line by line. The Learner only gathers the tensors from the batch and
+the networks and wires them to these functions.
+
+Conventions shared by every function:
+
+* Everything is batched over a leading batch shape ``[*B]`` (``[B]``, or
+  ``[B, T]`` for sequences; the caller may flatten). Per-option tensors add a
+  trailing ``[n_options]`` axis, per-action tensors a trailing ``[n_actions]``.
+* ``mask`` (optional) is a boolean tensor of shape ``[*B]``: ``True`` marks a
+  valid step, ``False`` a padded sequence step. Losses are the mean over the
+  valid steps (:func:`masked_mean`); padded steps contribute neither to the value
+  nor to the gradient, even when they hold NaN or inf.
+* ``terminated`` is the environment's *termination* flag. A time-limit
+  *truncation* is not a termination: the targets bootstrap there, so the caller
+  must not fold ``truncated`` into ``terminated``.
+* Targets (eqs. 3.14, 3.15, 3.19) are returned detached; twin critics are all
+  regressed on the same shared target (thesis 3.2.5).
+* ``alpha`` may be a float or a tensor (e.g. ``log_alpha.exp()``); in the
+  losses below it is treated as a constant (detached), as in SAC; the learned
+  alpha has its own loss, :func:`alpha_loss`.
+
+Only ``torch`` is imported here: nothing of RLlib, so the module can be tested
+on its own.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+
+import torch
+from torch import Tensor
+
+__all__ = [
+    "masked_mean",
+    "option_values",
+    "epsilon_greedy_option_probs",
+    "boltzmann_option_probs",
+    "intra_q_target",
+    "intra_q_loss",
+    "inter_q_target_discrete",
+    "inter_q_target_continuous",
+    "inter_q_loss",
+    "intra_option_policy_loss_discrete",
+    "intra_option_policy_loss_continuous",
+    "termination_loss",
+    "alpha_loss",
+    "polyak_update",
+    "select_options_epsilon_greedy",
+    "select_options_boltzmann",
+    "sample_termination",
+    "call_and_return_option",
+]
+
+
+# --------------------------------------------------------------------------- #
+# Helpers
+# --------------------------------------------------------------------------- #
+
+
+def _check_same_shape(name_a: str, a: Tensor, name_b: str, b: Tensor) -> None:
+    # Broadcasting a [B, 1] against a [B] silently gives [B, B]; refuse it.
+    if a.shape != b.shape:
+        raise ValueError(
+            f"`{name_a}` has shape {tuple(a.shape)} but `{name_b}` has shape "
+            f"{tuple(b.shape)}; they must be equal (squeeze or gather the option/"
+            "action axis before calling)."
+        )
+
+
+def _as_constant(alpha: Tensor | float) -> Tensor | float:
+    # A learned alpha is trained only by `alpha_loss`, never through the other losses.
+    return alpha.detach() if isinstance(alpha, Tensor) else alpha
+
+
+def _not_terminated(terminated: Tensor, like: Tensor) -> Tensor:
+    # 1 - terminated, as a float of `like`'s dtype (accepts bool or float flags).
+    return 1.0 - terminated.to(like.dtype)
+
+
+def masked_mean(x: Tensor, mask: Tensor | None = None) -> Tensor:
+    """Mean of ``x`` over the valid steps: ``sum(x * mask) / max(sum(mask), 1)``.
+
+    Args:
+        x: per-step values, shape ``[*B]``.
+        mask: boolean, shape ``[*B]``; ``True`` = valid step, ``False`` = padding.
+            ``None`` means every step is valid (plain mean).
+
+    Returns:
+        A scalar tensor. Padded entries are replaced by 0 before summing, so a
+        NaN or inf in a padded step does not leak into the value or the gradient.
+        With no valid step at all the result is 0 (not NaN).
+    """
+    if mask is None:
+        return x.mean()
+    if mask.dtype != torch.bool:
+        raise TypeError(f"`mask` must be a boolean tensor (True = valid step), got {mask.dtype}.")
+    _check_same_shape("x", x, "mask", mask)
+    x_valid = torch.where(mask, x, torch.zeros_like(x))
+    n_valid = mask.sum().clamp(min=1)
+    return x_valid.sum() / n_valid
+
+
+def _twin_squared_error_loss(
+    predictions: Sequence[Tensor], target: Tensor, mask: Tensor | None, name: str
+) -> Tensor:
+    # sum_i E[ 1/2 (Q_i - y)^2 ], every twin against the SAME detached target y.
+    if isinstance(predictions, Tensor):
+        raise TypeError(
+            f"`{name}` must be a sequence of tensors, one per twin, e.g. (q1, q2); "
+            "got a single tensor. For a stacked [n_twins, ...] tensor pass `q.unbind(0)`."
+        )
+    if len(predictions) == 0:
+        raise ValueError(f"`{name}` is empty; pass one tensor per twin critic.")
+    shared_target = target.detach()
+    loss = predictions[0].new_zeros(())
+    for q_i in predictions:
+        _check_same_shape(name, q_i, "target", shared_target)
+        loss = loss + masked_mean(0.5 * (q_i - shared_target) ** 2, mask)
+    return loss
+
+
+# --------------------------------------------------------------------------- #
+# Policy over options and option values
+# --------------------------------------------------------------------------- #
+
+
+def option_values(q_psi: Tensor, option_probs: Tensor | None = None) -> Tensor:
+    """Option-level state value V_psi(s) (thesis eq. 3.13).
+
+    ``V_psi(s) = max_omega Q_psi(s, omega)`` for the greedy policy over options
+    (the thesis's choice, after option-critic), or, when the policy over options
+    is not greedy (epsilon-greedy, Boltzmann), the expectation
+    ``V_psi(s) = sum_omega pi_Omega(omega | s) Q_psi(s, omega)`` (eq. 3.15 writes
+    it as ``E_{omega ~ pi_Omega}[Q_psi(s, omega)]``).
+
+    Args:
+        q_psi: inter-option values, shape ``[*B, n_options]``.
+        option_probs: optional distribution over options, shape ``[*B, n_options]``
+            (e.g. :func:`epsilon_greedy_option_probs`); ``None`` = greedy (max).
+
+    Returns:
+        ``V_psi``, shape ``[*B]``. Not detached: the caller decides.
+    """
+    if option_probs is None:
+        return q_psi.max(dim=-1).values
+    _check_same_shape("option_probs", option_probs, "q_psi", q_psi)
+    return (option_probs * q_psi).sum(dim=-1)
+
+
+def epsilon_greedy_option_probs(q_psi: Tensor, epsilon: float) -> Tensor:
+    """Probabilities of the epsilon-greedy policy over options on ``q_psi``.
+
+    ``pi_Omega(omega | s) = (1 - epsilon) [omega = argmax Q_psi(s, .)] + epsilon / |Omega|``.
+    Feed it to :func:`option_values` for the expected value under pi_Omega.
+
+    Args:
+        q_psi: shape ``[*B, n_options]`` (typically ``min(Q_psi1, Q_psi2)``).
+        epsilon: exploration probability in ``[0, 1]``.
+
+    Returns:
+        Shape ``[*B, n_options]``, rows summing to 1.
+    """
+    if not 0.0 <= epsilon <= 1.0:
+        raise ValueError(f"`epsilon` must be in [0, 1], got {epsilon}.")
+    n_options = q_psi.shape[-1]
+    greedy = torch.nn.functional.one_hot(q_psi.argmax(dim=-1), n_options).to(q_psi.dtype)
+    return (1.0 - epsilon) * greedy + epsilon / n_options
+
+
+def boltzmann_option_probs(q_psi: Tensor, temperature: float) -> Tensor:
+    """Probabilities of the Boltzmann (softmax) policy over options.
+
+    ``pi_Omega(omega | s) = exp(Q_psi(s, omega) / T) / sum_omega' exp(Q_psi(s, omega') / T)``.
+
+    Args:
+        q_psi: shape ``[*B, n_options]``.
+        temperature: ``T > 0``; small T approaches greedy, large T uniform.
+
+    Returns:
+        Shape ``[*B, n_options]``, rows summing to 1.
+    """
+    if temperature <= 0.0:
+        raise ValueError(f"`temperature` must be > 0, got {temperature}.")
+    return torch.softmax(q_psi / temperature, dim=-1)
+
+
+# --------------------------------------------------------------------------- #
+# Soft option evaluation (thesis 3.2.3, 3.2.6)
+# --------------------------------------------------------------------------- #
+
+
+def intra_q_target(
+    reward: Tensor,
+    terminated: Tensor,
+    gamma: float,
+    beta_next: Tensor,
+    q_psi_target_next_current_option: Tensor,
+    v_psi_next: Tensor,
+) -> Tensor:
+    """Shared target y of the intra-option Q functions (thesis eqs. 3.11, 3.12, 3.15).
+
+    ``U(s', omega) = (1 - beta(s', omega)) Qbar_psi(s', omega) + beta(s', omega) V_psi(s')``  (3.12)
+    ``y = r + gamma (1 - terminated) U(s', omega)``                                         (3.15)
+
+    Only a true termination cuts the bootstrap; a time-limit truncation is not
+    a termination and bootstraps (pass ``terminated`` only, never
+    ``terminated | truncated``).
+
+    Args:
+        reward: r_t, shape ``[*B]``.
+        terminated: bool (or 0/1 float) environment termination at s_{t+1}, ``[*B]``.
+        gamma: discount.
+        beta_next: beta_omega(s_{t+1}) for the option omega_t that acted, ``[*B]``.
+        q_psi_target_next_current_option: target inter-Q Qbar_psi(s_{t+1}, omega_t), ``[*B]``
+            (with twins, the caller takes the min of the two target copies).
+        v_psi_next: V_psi(s_{t+1}) from :func:`option_values`, ``[*B]``.
+
+    Returns:
+        y, shape ``[*B]``, detached (no gradient flows into any input).
+    """
+    for name, value in (
+        ("terminated", terminated),
+        ("beta_next", beta_next),
+        ("q_psi_target_next_current_option", q_psi_target_next_current_option),
+        ("v_psi_next", v_psi_next),
+    ):
+        _check_same_shape(name, value, "reward", reward)
+    with torch.no_grad():
+        u_next = (1.0 - beta_next) * q_psi_target_next_current_option + beta_next * v_psi_next
+        y = reward + gamma * _not_terminated(terminated, reward) * u_next
+    return y.detach()
+
+
+def intra_q_loss(
+    q_phi_taken: Sequence[Tensor], target: Tensor, mask: Tensor | None = None
+) -> Tensor:
+    """Intra-option Q loss J_Q(phi), summed over the twin critics (thesis eq. 3.15, 3.2.5).
+
+    ``J = sum_i E[ 1/2 (Q_phi_i(s, omega, a) - y)^2 ]``, every twin regressed on
+    the SAME shared target y (:func:`intra_q_target`), never on the other
+    twin's prediction.
+
+    Args:
+        q_phi_taken: one tensor per twin, each Q_phi_i(s_t, omega_t, a_t) gathered at
+            the option and action taken, shape ``[*B]``.
+        target: y, shape ``[*B]`` (detached here again, to be safe).
+        mask: valid steps, bool ``[*B]``.
+
+    Returns:
+        Scalar loss (sum over twins of each twin's masked mean).
+    """
+    return _twin_squared_error_loss(q_phi_taken, target, mask, "q_phi_taken")
+
+
+def inter_q_target_discrete(
+    pi_probs: Tensor, log_pi: Tensor, target_q_phi_min: Tensor, alpha: Tensor | float
+) -> Tensor:
+    """Soft target of the inter-option Q functions, discrete actions (thesis eqs. 3.10, 3.19).
+
+    ``target = sum_a pi(a|s,omega) [ min_j Qbar_phi_j(s,omega,a) - alpha log pi(a|s,omega) ]``
+
+    Args:
+        pi_probs: pi_omega(. | s_t) of the option omega_t, shape ``[*B, n_actions]``.
+        log_pi: its log-probabilities (from ``log_softmax``, so finite), ``[*B, n_actions]``.
+        target_q_phi_min: ``min_j Qbar_phi_j(s_t, omega_t, .)`` of the target
+            intra-Q copies, ``[*B, n_actions]``.
+        alpha: entropy coefficient alpha_theta.
+
+    Returns:
+        Shape ``[*B]``, detached.
+    """
+    _check_same_shape("log_pi", log_pi, "pi_probs", pi_probs)
+    _check_same_shape("target_q_phi_min", target_q_phi_min, "pi_probs", pi_probs)
+    alpha = _as_constant(alpha)
+    with torch.no_grad():
+        soft_q = target_q_phi_min - alpha * log_pi
+        target = (pi_probs * soft_q).sum(dim=-1)
+    return target.detach()
+
+
+def inter_q_target_continuous(
+    log_pi_sampled: Tensor, target_q_phi_min_sampled: Tensor, alpha: Tensor | float
+) -> Tensor:
+    """Soft target of the inter-option Q functions, continuous actions (thesis eqs. 3.10, 3.14).
+
+    One-sample estimate of ``E_{a ~ pi_omega}[ Qbar_phi(s,omega,a) - alpha log pi(a|s,omega) ]``:
+    ``target = min_j Qbar_phi_j(s, omega, a~) - alpha log pi(a~ | s, omega)``, a~ ~ pi_omega(. | s).
+
+    Args:
+        log_pi_sampled: log pi(a~ | s_t, omega_t), shape ``[*B]``.
+        target_q_phi_min_sampled: ``min_j Qbar_phi_j(s_t, omega_t, a~)``, ``[*B]``.
+        alpha: entropy coefficient.
+
+    Returns:
+        Shape ``[*B]``, detached.
+    """
+    _check_same_shape(
+        "target_q_phi_min_sampled", target_q_phi_min_sampled, "log_pi_sampled", log_pi_sampled
+    )
+    alpha = _as_constant(alpha)
+    with torch.no_grad():
+        target = target_q_phi_min_sampled - alpha * log_pi_sampled
+    return target.detach()
+
+
+def inter_q_loss(
+    q_psi_current_option: Sequence[Tensor], target: Tensor, mask: Tensor | None = None
+) -> Tensor:
+    """Inter-option Q loss J_Q(psi), summed over the twin critics (thesis eqs. 3.14, 3.19).
+
+    ``J = sum_i E[ 1/2 (Q_psi_i(s, omega) - target)^2 ]``, both twins on the same
+    shared target (:func:`inter_q_target_discrete` / :func:`inter_q_target_continuous`).
+
+    Args:
+        q_psi_current_option: one tensor per twin, Q_psi_i(s_t, omega_t) gathered at
+            the option that acted, shape ``[*B]``.
+        target: shape ``[*B]`` (detached here again, to be safe).
+        mask: valid steps, bool ``[*B]``.
+
+    Returns:
+        Scalar loss.
+    """
+    return _twin_squared_error_loss(q_psi_current_option, target, mask, "q_psi_current_option")
+
+
+# --------------------------------------------------------------------------- #
+# Soft option improvement (thesis 3.2.4, 3.2.6)
+# --------------------------------------------------------------------------- #
+
+
+def intra_option_policy_loss_discrete(
+    pi_probs: Tensor,
+    log_pi: Tensor,
+    q_phi_min: Tensor,
+    alpha: Tensor | float,
+    mask: Tensor | None = None,
+) -> Tensor:
+    """Intra-option policy loss J_pi(theta), discrete actions (thesis eq. 3.20).
+
+    ``J = E_{(s,omega)~D}[ sum_a pi(a|s,omega) (alpha log pi(a|s,omega)``
+    ``- min_j Q_phi_j(s,omega,a)) ]``
+
+    The exact expectation over actions replaces the reparameterisation trick.
+    The Q term is detached: only the policy (``pi_probs``, ``log_pi``) gets a
+    gradient; alpha is a constant here.
+
+    Args:
+        pi_probs: pi_omega(. | s_t) of the option omega_t, ``[*B, n_actions]``.
+        log_pi: its log-probabilities, ``[*B, n_actions]``.
+        q_phi_min: ``min_j Q_phi_j(s_t, omega_t, .)`` of the online critics, ``[*B, n_actions]``.
+        alpha: entropy coefficient.
+        mask: valid steps, bool ``[*B]``.
+
+    Returns:
+        Scalar loss.
+    """
+    _check_same_shape("log_pi", log_pi, "pi_probs", pi_probs)
+    _check_same_shape("q_phi_min", q_phi_min, "pi_probs", pi_probs)
+    alpha = _as_constant(alpha)
+    per_step = (pi_probs * (alpha * log_pi - q_phi_min.detach())).sum(dim=-1)
+    return masked_mean(per_step, mask)
+
+
+def intra_option_policy_loss_continuous(
+    log_pi_sampled: Tensor,
+    q_phi_min_sampled: Tensor,
+    alpha: Tensor | float,
+    mask: Tensor | None = None,
+) -> Tensor:
+    """Intra-option policy loss J_pi(theta), continuous actions (thesis eqs. 3.16, 3.17).
+
+    ``J = E[ alpha log pi(a~ | s, omega) - min_j Q_phi_j(s, omega, a~) ]``,
+    ``a~ = tanh(mu_omega(s) + sigma_omega(s) * eps)``, eps ~ N(0, 1) (reparameterised).
+
+    ``q_phi_min_sampled`` is NOT detached: the policy gradient flows through
+    Q_phi(s, omega, a~) into the sampled action a~ and on into mu and sigma. It
+    is the caller's responsibility that this loss does not train the critics'
+    parameters (step only the policy optimiser with it, or compute Q with the
+    critic parameters frozen / ``requires_grad_(False)``). alpha is a constant here.
+
+    Args:
+        log_pi_sampled: log pi(a~ | s_t, omega_t) (tanh-corrected), ``[*B]``.
+        q_phi_min_sampled: ``min_j Q_phi_j(s_t, omega_t, a~)``, ``[*B]``.
+        alpha: entropy coefficient.
+        mask: valid steps, bool ``[*B]``.
+
+    Returns:
+        Scalar loss.
+    """
+    _check_same_shape("q_phi_min_sampled", q_phi_min_sampled, "log_pi_sampled", log_pi_sampled)
+    alpha = _as_constant(alpha)
+    per_step = alpha * log_pi_sampled - q_phi_min_sampled
+    return masked_mean(per_step, mask)
+
+
+def termination_loss(
+    beta_next: Tensor,
+    q_psi_next_current_option: Tensor,
+    v_psi_next: Tensor,
+    terminated: Tensor,
+    margin: float = 0.0,
+    mask: Tensor | None = None,
+) -> Tensor:
+    """Termination loss J_beta(vartheta) (thesis eq. 3.18, with option-critic's margin xi).
+
+    ``A_psi(s', omega) = Q_psi(s', omega) - V_psi(s')``,  V_psi(s') = max_omega' Q_psi(s', omega')
+    ``J = E[ beta_omega(s') ( A_psi(s', omega) + xi ) (1 - terminated) ]``
+
+    Minimising it raises beta where the option is worse than the best one
+    (negative advantage) and lowers it elsewhere; a margin xi > 0 makes
+    switching costlier (longer options). The advantage is detached, so the
+    gradient reaches only beta. No termination is learned at a terminal s'.
+
+    Args:
+        beta_next: beta_{omega_t}(s_{t+1}) in [0, 1], ``[*B]``.
+        q_psi_next_current_option: Q_psi(s_{t+1}, omega_t), ``[*B]``.
+        v_psi_next: V_psi(s_{t+1}) from :func:`option_values`, ``[*B]``.
+        terminated: bool (or 0/1 float) environment termination at s_{t+1}, ``[*B]``.
+        margin: xi, the termination regulariser (default 0, as in the thesis).
+        mask: valid steps, bool ``[*B]``.
+
+    Returns:
+        Scalar loss.
+    """
+    _check_same_shape(
+        "q_psi_next_current_option", q_psi_next_current_option, "beta_next", beta_next
+    )
+    _check_same_shape("v_psi_next", v_psi_next, "beta_next", beta_next)
+    _check_same_shape("terminated", terminated, "beta_next", beta_next)
+    advantage = (q_psi_next_current_option - v_psi_next + margin).detach()
+    per_step = beta_next * advantage * _not_terminated(terminated, beta_next)
+    return masked_mean(per_step, mask)
+
+
+def alpha_loss(
+    log_alpha: Tensor,
+    log_pi: Tensor,
+    target_entropy: float,
+    mask: Tensor | None = None,
+    pi_probs: Tensor | None = None,
+) -> Tensor:
+    """Loss of a learned entropy coefficient (SAC's automatic temperature; not in the thesis).
+
+    ``J(log alpha) = E[ -log_alpha (log pi(a | s, omega) + H_target) ]``, with the
+    policy term detached. Gradient descent lowers alpha when the policy's
+    entropy is above ``target_entropy`` and raises it when below. Use
+    ``alpha = log_alpha.exp()`` in the other losses.
+
+    Args:
+        log_alpha: scalar parameter (or one per option, broadcastable to ``[*B]``).
+        log_pi: continuous: log pi(a~ | s, omega), ``[*B]``; discrete (with
+            ``pi_probs``): all log-probabilities, ``[*B, n_actions]``.
+        target_entropy: H_target (e.g. ``-dim(A)`` continuous, a fraction of
+            ``log n_actions`` discrete).
+        mask: valid steps, bool ``[*B]``.
+        pi_probs: discrete actions only: pi(. | s, omega), ``[*B, n_actions]``;
+            the expectation ``sum_a pi(a) log pi(a)`` then replaces the sample.
+
+    Returns:
+        Scalar loss.
+    """
+    if pi_probs is not None:
+        _check_same_shape("log_pi", log_pi, "pi_probs", pi_probs)
+        expected_log_pi = (pi_probs * log_pi).sum(dim=-1)
+    else:
+        expected_log_pi = log_pi
+    per_step = -log_alpha * (expected_log_pi + target_entropy).detach()
+    return masked_mean(per_step, mask)
+
+
+# --------------------------------------------------------------------------- #
+# Target networks
+# --------------------------------------------------------------------------- #
+
+
+def polyak_update(
+    target_params: Iterable[Tensor], online_params: Iterable[Tensor], tau: float = 0.005
+) -> None:
+    """Polyak-average the target copies in place (thesis 3.2.5 and Algorithm 1).
+
+    ``psibar_i <- tau psi_i + (1 - tau) psibar_i`` (and the same for phi_i).
+    Algorithm 1 of the thesis prints ``psi_i <- tau psi_i (1 - tau) psi_i``: the
+    ``+`` and the bar of the target are lost there; this is the intended update.
+
+    Runs under ``torch.no_grad()`` and uses one batched ``torch._foreach_lerp_``
+    where available (``lerp(target, online, tau) = target + tau (online - target)``).
+    Non-floating tensors (e.g. integer buffers) are copied.
+
+    Args:
+        target_params: tensors of the target network, updated in place.
+        online_params: the matching tensors of the online network, same order.
+        tau: in ``[0, 1]``; 1 copies the online network, 0 leaves the target as is.
+    """
+    if not 0.0 <= tau <= 1.0:
+        raise ValueError(f"`tau` must be in [0, 1], got {tau}.")
+    targets = list(target_params)
+    onlines = list(online_params)
+    if len(targets) != len(onlines):
+        raise ValueError(
+            f"{len(targets)} target tensors but {len(onlines)} online tensors; pass the "
+            "parameters of two networks of the same architecture, in the same order."
+        )
+    with torch.no_grad():
+        float_targets, float_onlines = [], []
+        for target, online in zip(targets, onlines):
+            _check_same_shape("target parameter", target, "online parameter", online)
+            if target.is_floating_point():
+                float_targets.append(target)
+                float_onlines.append(online)
+            else:
+                target.copy_(online)
+        if not float_targets:
+            return
+        if hasattr(torch, "_foreach_lerp_"):
+            torch._foreach_lerp_(float_targets, float_onlines, tau)
+        else:
+            for target, online in zip(float_targets, float_onlines):
+                target.lerp_(online, tau)
+
+
+# --------------------------------------------------------------------------- #
+# Option execution (call-and-return, thesis 3.2 and Algorithm 1)
+# --------------------------------------------------------------------------- #
+
+
+def select_options_epsilon_greedy(
+    q_psi: Tensor, epsilon: float, generator: torch.Generator | None = None
+) -> Tensor:
+    """Sample options from the epsilon-greedy policy over options on ``q_psi``.
+
+    With probability epsilon a uniformly random option, otherwise
+    ``argmax_omega Q_psi(s, omega)`` (thesis 3.2: "derive option omega from the
+    inter-option Q function"). With twins, pass ``min(Q_psi1, Q_psi2)``.
+
+    Args:
+        q_psi: shape ``[*B, n_options]``.
+        epsilon: exploration probability in ``[0, 1]``.
+        generator: optional ``torch.Generator`` on ``q_psi``'s device, for reproducibility.
+
+    Returns:
+        Option indices, ``torch.long``, shape ``[*B]``.
+    """
+    if not 0.0 <= epsilon <= 1.0:
+        raise ValueError(f"`epsilon` must be in [0, 1], got {epsilon}.")
+    batch_shape = q_psi.shape[:-1]
+    n_options = q_psi.shape[-1]
+    greedy = q_psi.argmax(dim=-1)
+    random = torch.randint(n_options, batch_shape, generator=generator, device=q_psi.device)
+    explore = torch.rand(batch_shape, generator=generator, device=q_psi.device) < epsilon
+    return torch.where(explore, random, greedy)
+
+
+def select_options_boltzmann(
+    q_psi: Tensor, temperature: float, generator: torch.Generator | None = None
+) -> Tensor:
+    """Sample options from the Boltzmann policy ``softmax(Q_psi(s, .) / T)``.
+
+    Args:
+        q_psi: shape ``[*B, n_options]``.
+        temperature: ``T > 0``.
+        generator: optional ``torch.Generator`` on ``q_psi``'s device.
+
+    Returns:
+        Option indices, ``torch.long``, shape ``[*B]``.
+    """
+    probs = boltzmann_option_probs(q_psi, temperature)
+    flat_probs = probs.reshape(-1, probs.shape[-1])
+    flat_options = torch.multinomial(flat_probs, num_samples=1, generator=generator)
+    return flat_options.reshape(q_psi.shape[:-1])
+
+
+def sample_termination(beta: Tensor, generator: torch.Generator | None = None) -> Tensor:
+    """Sample the termination event ``b ~ Bernoulli(beta_omega(s))``.
+
+    Args:
+        beta: termination probabilities in ``[0, 1]``, shape ``[*B]``.
+        generator: optional ``torch.Generator`` on ``beta``'s device.
+
+    Returns:
+        Boolean, shape ``[*B]``; ``True`` where the option terminates.
+    """
+    return torch.rand(beta.shape, generator=generator, device=beta.device) < beta
+
+
+def call_and_return_option(
+    prev_option: Tensor, beta_fired: Tensor, new_option: Tensor, episode_start: Tensor
+) -> Tensor:
+    """Call-and-return option execution: the option that acts now.
+
+    Keep the previous option unless its termination fired in the current state
+    or a new episode starts; then take the option newly chosen by pi_Omega.
+
+    Args:
+        prev_option: omega_{t-1}, long ``[*B]`` (any value where an episode starts).
+        beta_fired: bool ``[*B]``, the sampled termination of omega_{t-1} at s_t.
+        new_option: the option pi_Omega chose at s_t, long ``[*B]``.
+        episode_start: bool ``[*B]``, True at the first step of an episode.
+
+    Returns:
+        omega_t, shape ``[*B]``.
+    """
+    _check_same_shape("beta_fired", beta_fired, "prev_option", prev_option)
+    _check_same_shape("new_option", new_option, "prev_option", prev_option)
+    _check_same_shape("episode_start", episode_start, "prev_option", prev_option)
+    switch = beta_fired.to(torch.bool) | episode_start.to(torch.bool)
+    return torch.where(switch, new_option, prev_option)

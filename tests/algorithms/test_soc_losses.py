@@ -1,0 +1,509 @@
+"""Unit tests of the SOC losses (soc_rllib/algorithms/soc/losses.py).
+
+Every expected value is worked out by hand on tiny inputs and written as a
+literal, with the arithmetic in a comment, so a test cannot pass by repeating
+the formula under test.
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+from pathlib import Path
+
+import pytest
+import torch
+
+from soc_rllib.algorithms.soc import losses as L
+
+T = torch.tensor
+
+
+def close(actual: torch.Tensor, expected, atol: float = 1e-6) -> bool:
+    return torch.allclose(actual, torch.as_tensor(expected, dtype=actual.dtype), atol=atol)
+
+
+# --------------------------------------------------------------------------- #
+# Module hygiene
+# --------------------------------------------------------------------------- #
+
+
+def test_losses_module_imports_only_torch():
+    source = Path(L.__file__).read_text()
+    imported = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            imported |= {alias.name.split(".")[0] for alias in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            imported.add((node.module or "").split(".")[0])
+    assert imported <= {"__future__", "collections", "torch"}, imported
+
+
+# --------------------------------------------------------------------------- #
+# masked_mean
+# --------------------------------------------------------------------------- #
+
+
+def test_masked_mean_excludes_padded_steps():
+    x = T([1.0, 2.0, 3.0, 4.0])
+    mask = T([True, True, False, True])
+    # (1 + 2 + 4) / 3
+    assert close(L.masked_mean(x, mask), 7.0 / 3.0)
+    # no mask: (1 + 2 + 3 + 4) / 4
+    assert close(L.masked_mean(x), 2.5)
+
+
+def test_masked_mean_ignores_nan_in_padding_value_and_gradient():
+    x = T([[1.0, float("nan")], [3.0, float("inf")]], requires_grad=True)
+    mask = T([[True, False], [True, False]])
+    out = L.masked_mean(x, mask)
+    # (1 + 3) / 2
+    assert close(out, 2.0)
+    out.backward()
+    # d/dx of (x00 + x10) / 2: 0.5 on valid steps, exactly 0 on padded ones
+    assert close(x.grad, [[0.5, 0.0], [0.5, 0.0]])
+
+
+def test_masked_mean_all_padded_is_zero_not_nan():
+    assert close(L.masked_mean(T([5.0, 6.0]), T([False, False])), 0.0)
+
+
+def test_masked_mean_rejects_float_mask_and_shape_mismatch():
+    with pytest.raises(TypeError, match="boolean"):
+        L.masked_mean(T([1.0, 2.0]), T([1.0, 0.0]))
+    with pytest.raises(ValueError, match="shape"):
+        L.masked_mean(T([1.0, 2.0]), T([[True, True]]))
+
+
+# --------------------------------------------------------------------------- #
+# Option values and option probabilities
+# --------------------------------------------------------------------------- #
+
+
+def test_option_values_greedy_is_max_over_options():
+    q = T([[1.0, 3.0, 2.0], [0.0, -1.0, -2.0]])
+    assert close(L.option_values(q), [3.0, 0.0])
+
+
+def test_option_values_expectation_under_given_option_probs():
+    q = T([[1.0, 3.0, 2.0], [0.0, -1.0, -2.0]])
+    probs = T([[0.5, 0.5, 0.0], [0.0, 0.0, 1.0]])
+    # row 0: 0.5*1 + 0.5*3 = 2; row 1: 1*(-2) = -2
+    assert close(L.option_values(q, probs), [2.0, -2.0])
+
+
+def test_epsilon_greedy_option_probs():
+    q = T([[1.0, 3.0, 2.0]])
+    # greedy option 1 gets 1 - 0.3 + 0.3/3 = 0.8, others 0.3/3 = 0.1
+    assert close(L.epsilon_greedy_option_probs(q, 0.3), [[0.1, 0.8, 0.1]])
+    # expectation: 0.1*1 + 0.8*3 + 0.1*2 = 2.7
+    assert close(L.option_values(q, L.epsilon_greedy_option_probs(q, 0.3)), [2.7])
+
+
+def test_boltzmann_option_probs():
+    q = T([[0.0, math.log(3.0)]])
+    # T=1: exp(0)=1, exp(ln 3)=3 -> [1/4, 3/4]
+    assert close(L.boltzmann_option_probs(q, 1.0), [[0.25, 0.75]])
+    # T=0.5: exp(0)=1, exp(2 ln 3)=9 -> [1/10, 9/10]
+    assert close(L.boltzmann_option_probs(q, 0.5), [[0.1, 0.9]])
+    with pytest.raises(ValueError, match="temperature"):
+        L.boltzmann_option_probs(q, 0.0)
+
+
+# --------------------------------------------------------------------------- #
+# Intra-option Q (eq. 3.15)
+# --------------------------------------------------------------------------- #
+
+
+def test_intra_q_target_by_hand_truncated_bootstraps_terminated_does_not():
+    reward = T([1.0, 1.0, 1.0])
+    # step 0: an ordinary step; step 1: a time-limit truncation (NOT a termination,
+    # so terminated=False); step 2: a true termination
+    terminated = T([False, False, True])
+    beta_next = T([0.25, 1.0, 0.25])
+    q_bar_next = T([2.0, 2.0, 2.0])
+    v_next = T([4.0, 4.0, 4.0])
+    y = L.intra_q_target(reward, terminated, 0.5, beta_next, q_bar_next, v_next)
+    # step 0: 1 + 0.5 * (0.75*2 + 0.25*4) = 1 + 0.5*2.5 = 2.25
+    # step 1: 1 + 0.5 * (0*2 + 1*4)       = 1 + 2       = 3.0   (bootstraps)
+    # step 2: 1 + 0.5 * 0 * (...)                         = 1.0   (cut)
+    assert close(y, [2.25, 3.0, 1.0])
+
+
+def test_intra_q_target_accepts_float_terminated():
+    zeros = T([0.0, 0.0])
+    y = L.intra_q_target(zeros, T([0.0, 1.0]), 0.9, zeros, T([10.0, 10.0]), zeros)
+    # 0 + 0.9*10 = 9; terminated -> 0
+    assert close(y, [9.0, 0.0])
+
+
+def test_intra_q_target_is_detached():
+    reward, beta, q_bar, v = (T([x], requires_grad=True) for x in (1.0, 0.5, 2.0, 3.0))
+    y = L.intra_q_target(reward, T([False]), 0.9, beta, q_bar, v)
+    assert not y.requires_grad
+    assert y.grad_fn is None
+
+
+def test_intra_q_target_rejects_broadcasting_shapes():
+    with pytest.raises(ValueError, match="shape"):
+        ones = T([1.0, 1.0])
+        L.intra_q_target(ones, T([False, False]), 0.9, T([[0.5], [0.5]]), ones, ones)
+
+
+def test_intra_q_loss_by_hand_sum_over_twins():
+    q1 = T([1.0, 2.0])
+    q2 = T([3.0, 0.0])
+    y = T([0.0, 1.0])
+    # twin 1: mean(0.5*(1-0)^2, 0.5*(2-1)^2) = mean(0.5, 0.5) = 0.5
+    # twin 2: mean(0.5*(3-0)^2, 0.5*(0-1)^2) = mean(4.5, 0.5) = 2.5
+    assert close(L.intra_q_loss((q1, q2), y), 3.0)
+
+
+def test_intra_q_loss_twins_share_one_target():
+    """Would fail if twin 2 were regressed on twin 1's prediction (the public code's defect)."""
+    q1 = T([1.0, 2.0], requires_grad=True)
+    q2 = T([3.0, 0.0], requires_grad=True)
+    y = T([0.0, 1.0])
+    loss = L.intra_q_loss([q1, q2], y)
+    # shared target: 0.5 + 2.5 = 3.0; twin 2 on twin 1 would give
+    # 0.5 + mean(0.5*(3-1)^2, 0.5*(0-2)^2) = 0.5 + 2.0 = 2.5
+    assert close(loss, 3.0)
+    loss.backward()
+    # d/dq2 = (q2 - y) / B = [(3-0)/2, (0-1)/2]; q1 is a leaf with its own target only:
+    # d/dq1 = (q1 - y) / B = [0.5, 0.5] (with twin 1 as twin 2's target it would be [-0.5, -1.5])
+    assert close(q2.grad, [1.5, -0.5])
+    assert close(q1.grad, [0.5, 0.5])
+
+
+def test_intra_q_loss_mask_excludes_padding():
+    q1 = T([1.0, 100.0])
+    q2 = T([3.0, -100.0])
+    y = T([0.0, 0.0])
+    # only step 0 counts: 0.5*1 + 0.5*9 = 5
+    assert close(L.intra_q_loss((q1, q2), y, T([True, False])), 5.0)
+
+
+def test_intra_q_loss_does_not_train_the_target():
+    q = T([1.0], requires_grad=True)
+    y = T([3.0], requires_grad=True)
+    L.intra_q_loss((q,), y).backward()
+    assert y.grad is None
+    # d/dq 0.5 (1 - 3)^2 = -2
+    assert close(q.grad, [-2.0])
+
+
+def test_twin_losses_reject_bare_tensor_and_shape_mismatch():
+    with pytest.raises(TypeError, match="unbind"):
+        L.intra_q_loss(T([[1.0, 2.0], [3.0, 4.0]]), T([0.0, 0.0]))
+    with pytest.raises(ValueError, match="shape"):
+        L.inter_q_loss((T([[1.0], [2.0]]), T([[1.0], [2.0]])), T([0.0, 0.0]))
+
+
+# --------------------------------------------------------------------------- #
+# Inter-option Q (eqs. 3.14, 3.19)
+# --------------------------------------------------------------------------- #
+
+LN_HALF = math.log(0.5)  # -0.693147...
+LN_QUARTER = math.log(0.25)  # -1.386294...
+LN_3_QUARTERS = math.log(0.75)  # -0.287682...
+
+
+def _discrete_policy(requires_grad: bool = False):
+    pi = T([[0.5, 0.5], [0.25, 0.75]], requires_grad=requires_grad)
+    log_pi = T([[LN_HALF, LN_HALF], [LN_QUARTER, LN_3_QUARTERS]], requires_grad=requires_grad)
+    q = T([[1.0, 3.0], [2.0, 6.0]], requires_grad=requires_grad)
+    return pi, log_pi, q
+
+
+def test_inter_q_target_discrete_by_hand():
+    pi, log_pi, q_min = _discrete_policy()
+    target = L.inter_q_target_discrete(pi, log_pi, q_min, 0.1)
+    # row 0: 0.5*(1 - 0.1 ln .5) + 0.5*(3 - 0.1 ln .5) = 2 - 0.1*(-0.693147) = 2.0693147
+    # row 1: 0.25*(2 - 0.1*(-1.386294)) + 0.75*(6 - 0.1*(-0.287682))
+    #      = 0.25*2.1386294 + 0.75*6.0287682 = 0.5346574 + 4.5215762 = 5.0562336
+    assert close(target, [2.0693147, 5.0562336], atol=1e-5)
+    # alpha = 0: plain expectation 0.5*1 + 0.5*3 = 2; 0.25*2 + 0.75*6 = 5
+    assert close(L.inter_q_target_discrete(pi, log_pi, q_min, 0.0), [2.0, 5.0])
+
+
+def test_inter_q_target_discrete_is_detached_and_takes_tensor_alpha():
+    pi, log_pi, q_min = _discrete_policy(requires_grad=True)
+    log_alpha = T(math.log(0.1), requires_grad=True)
+    target = L.inter_q_target_discrete(pi, log_pi, q_min, log_alpha.exp())
+    assert not target.requires_grad
+    assert close(target, [2.0693147, 5.0562336], atol=1e-5)
+
+
+def test_inter_q_target_continuous_by_hand():
+    log_pi = T([-1.0, 0.5], requires_grad=True)
+    q_min = T([2.0, 3.0], requires_grad=True)
+    target = L.inter_q_target_continuous(log_pi, q_min, 0.2)
+    # 2 - 0.2*(-1) = 2.2; 3 - 0.2*0.5 = 2.9
+    assert close(target, [2.2, 2.9])
+    assert not target.requires_grad
+
+
+def test_inter_q_loss_by_hand_shared_target():
+    q1 = T([2.0, 0.0], requires_grad=True)
+    q2 = T([4.0, 0.0], requires_grad=True)
+    target = T([3.0, 0.0])
+    mask = T([True, False])
+    loss = L.inter_q_loss((q1, q2), target, mask)
+    # step 0 only: 0.5*(2-3)^2 + 0.5*(4-3)^2 = 1.0
+    # (twin 2 on twin 1's prediction would give 0.5 + 0.5*(4-2)^2 = 2.5)
+    assert close(loss, 1.0)
+    loss.backward()
+    # d/dq1 = 2-3 = -1, d/dq2 = 4-3 = +1 on the valid step, 0 on the padded one
+    assert close(q1.grad, [-1.0, 0.0])
+    assert close(q2.grad, [1.0, 0.0])
+
+
+# --------------------------------------------------------------------------- #
+# Intra-option policy (eqs. 3.17, 3.20)
+# --------------------------------------------------------------------------- #
+
+
+def test_intra_option_policy_loss_discrete_by_hand():
+    pi, log_pi, q_min = _discrete_policy()
+    loss = L.intra_option_policy_loss_discrete(pi, log_pi, q_min, 0.1)
+    # row 0: 0.5*(0.1 ln .5 - 1) + 0.5*(0.1 ln .5 - 3) = -0.0693147 - 2 = -2.0693147
+    # row 1: 0.25*(0.1*(-1.386294) - 2) + 0.75*(0.1*(-0.287682) - 6) = -5.0562336
+    # mean: (-2.0693147 - 5.0562336) / 2 = -3.5627742
+    assert close(loss, -3.5627742, atol=1e-5)
+    masked = L.intra_option_policy_loss_discrete(pi, log_pi, q_min, 0.1, T([True, False]))
+    assert close(masked, -2.0693147, atol=1e-5)
+
+
+def test_intra_option_policy_loss_discrete_gives_no_grad_to_q():
+    pi, log_pi, q_min = _discrete_policy(requires_grad=True)
+    log_alpha = T(math.log(0.1), requires_grad=True)
+    L.intra_option_policy_loss_discrete(pi, log_pi, q_min, log_alpha.exp()).backward()
+    assert q_min.grad is None
+    assert log_alpha.grad is None  # alpha is a constant in the policy loss
+    # d/dlog_pi = alpha * pi / B: row 0: 0.1*0.5/2 = 0.025; row 1: 0.1*0.25/2, 0.1*0.75/2
+    assert close(log_pi.grad, [[0.025, 0.025], [0.0125, 0.0375]])
+    # d/dpi = (alpha log pi - q) / B, row 0:
+    # (0.1*(-0.693147) - 1)/2 = -0.5346574, (0.1*(-0.693147) - 3)/2 = -1.5346574
+    assert close(pi.grad[0], [-0.5346574, -1.5346574], atol=1e-5)
+
+
+def test_intra_option_policy_loss_continuous_by_hand_and_grad_flows_through_q():
+    log_pi = T([-1.0, 0.5], requires_grad=True)
+    q_min = T([2.0, 3.0], requires_grad=True)
+    loss = L.intra_option_policy_loss_continuous(log_pi, q_min, 0.2)
+    # mean(0.2*(-1) - 2, 0.2*0.5 - 3) = mean(-2.2, -2.9) = -2.55
+    assert close(loss, -2.55)
+    loss.backward()
+    # Q is NOT detached (the reparameterised action gets its gradient through it)
+    assert close(q_min.grad, [-0.5, -0.5])
+    assert close(log_pi.grad, [0.1, 0.1])
+
+
+def test_intra_option_policy_loss_continuous_reaches_reparameterised_action():
+    # a~ = mu + sigma*eps, Q(a~) = -(a~ - 1)^2, log pi treated as 0: loss = (a~ - 1)^2
+    mu = T([0.0], requires_grad=True)
+    action = mu + 1.0 * T([0.5])
+    q = -((action - 1.0) ** 2)
+    L.intra_option_policy_loss_continuous(torch.zeros(1), q, 0.0).backward()
+    # d/dmu (mu + 0.5 - 1)^2 at mu=0: 2*(-0.5) = -1
+    assert close(mu.grad, [-1.0])
+
+
+# --------------------------------------------------------------------------- #
+# Termination (eq. 3.18)
+# --------------------------------------------------------------------------- #
+
+
+def _termination_inputs():
+    beta = T([0.5, 0.2, 0.9], requires_grad=True)
+    q_next = T([1.0, 3.0, 2.0], requires_grad=True)
+    v_next = T([3.0, 3.0, 5.0], requires_grad=True)
+    terminated = T([False, False, True])
+    return beta, q_next, v_next, terminated
+
+
+def test_termination_loss_by_hand():
+    beta, q_next, v_next, terminated = _termination_inputs()
+    # advantages Q - V: [-2, 0, -3]; step 2 terminal -> 0
+    # mean(0.5*(-2), 0.2*0, 0) = -1/3
+    assert close(L.termination_loss(beta, q_next, v_next, terminated), -1.0 / 3.0)
+    # margin 0.5: adv + xi = [-1.5, 0.5, -2.5] -> mean(-0.75, 0.1, 0) = -0.65/3
+    assert close(L.termination_loss(beta, q_next, v_next, terminated, margin=0.5), -0.65 / 3.0)
+    # mask out step 2: mean over 2 valid steps: (-1 + 0) / 2
+    mask = T([True, True, False])
+    assert close(L.termination_loss(beta, q_next, v_next, terminated, 0.0, mask), -0.5)
+
+
+def test_termination_loss_gradient_reaches_only_beta():
+    beta, q_next, v_next, terminated = _termination_inputs()
+    L.termination_loss(beta, q_next, v_next, terminated).backward()
+    assert q_next.grad is None
+    assert v_next.grad is None
+    # d/dbeta = (Q - V) * (1 - terminated) / 3 = [-2/3, 0, 0]
+    assert close(beta.grad, [-2.0 / 3.0, 0.0, 0.0])
+    # gradient descent raises beta of the option with negative advantage
+    assert beta.grad[0] < 0
+
+
+def test_termination_loss_with_option_values_from_q_psi():
+    # Q_psi(s', .) = [1, 4]; the acting option is 0: A = 1 - max(1, 4) = -3
+    q_psi_next = T([[1.0, 4.0]])
+    v_next = L.option_values(q_psi_next)
+    beta = T([0.1])
+    # 0.1 * (-3) = -0.3
+    assert close(L.termination_loss(beta, q_psi_next[:, 0], v_next, T([False])), -0.3)
+
+
+# --------------------------------------------------------------------------- #
+# Learned alpha
+# --------------------------------------------------------------------------- #
+
+
+def test_alpha_loss_continuous_by_hand():
+    log_alpha = T(math.log(2.0), requires_grad=True)
+    log_pi = T([-1.0, -3.0], requires_grad=True)
+    loss = L.alpha_loss(log_alpha, log_pi, target_entropy=1.0)
+    # log_pi + H = [0, -2], mean -1; loss = -ln 2 * (-1) = ln 2
+    assert close(loss, math.log(2.0))
+    loss.backward()
+    # d/dlog_alpha = -mean(log_pi + H) = 1 > 0: entropy 2 above target 1 -> alpha decreases
+    assert close(log_alpha.grad, 1.0)
+    assert log_pi.grad is None
+
+
+def test_alpha_loss_discrete_uses_expectation_over_actions():
+    log_alpha = T(0.0, requires_grad=True)
+    pi = T([[0.5, 0.5]])
+    log_pi = T([[LN_HALF, LN_HALF]])
+    L.alpha_loss(log_alpha, log_pi, target_entropy=0.5, pi_probs=pi).backward()
+    # E[log pi] = ln 0.5 = -0.693147; grad = -(-0.693147 + 0.5) = 0.193147
+    assert close(log_alpha.grad, 0.1931472, atol=1e-6)
+
+
+# --------------------------------------------------------------------------- #
+# Polyak averaging
+# --------------------------------------------------------------------------- #
+
+
+@pytest.mark.parametrize("use_foreach", [True, False])
+def test_polyak_update_tau_half(monkeypatch, use_foreach):
+    if not use_foreach:
+        monkeypatch.delattr(torch, "_foreach_lerp_", raising=False)
+    target = [torch.nn.Parameter(T([0.0, 0.0])), torch.nn.Parameter(T([[4.0]]))]
+    online = [torch.nn.Parameter(T([2.0, 4.0])), torch.nn.Parameter(T([[0.0]]))]
+    L.polyak_update(target, online, tau=0.5)
+    # 0.5*online + 0.5*target
+    assert close(target[0].data, [1.0, 2.0])
+    assert close(target[1].data, [[2.0]])
+    L.polyak_update(target, online, tau=0.5)
+    # 0.5*[2, 4] + 0.5*[1, 2] = [1.5, 3]; 0.5*0 + 0.5*2 = 1
+    assert close(target[0].data, [1.5, 3.0])
+    assert close(target[1].data, [[1.0]])
+    # online untouched, no graph built
+    assert close(online[0].data, [2.0, 4.0])
+    assert target[0].grad_fn is None
+
+
+def test_polyak_update_default_tau_is_small_step_towards_online():
+    target = [torch.zeros(3)]
+    L.polyak_update(target, [torch.ones(3)])
+    # 0.005*1 + 0.995*0
+    assert close(target[0], [0.005, 0.005, 0.005])
+
+
+def test_polyak_update_on_modules_and_integer_buffers():
+    online = torch.nn.Linear(2, 1)
+    target = torch.nn.Linear(2, 1)
+    with torch.no_grad():
+        online.weight.fill_(1.0)
+        online.bias.fill_(1.0)
+        target.weight.fill_(3.0)
+        target.bias.fill_(3.0)
+    L.polyak_update(target.parameters(), online.parameters(), tau=0.25)
+    # 0.25*1 + 0.75*3 = 2.5
+    assert close(target.weight.data, [[2.5, 2.5]])
+    assert close(target.bias.data, [2.5])
+    int_target, int_online = [T([0])], [T([7])]
+    L.polyak_update(int_target, int_online, tau=0.25)
+    assert int_target[0].item() == 7
+
+
+def test_polyak_update_rejects_mismatch():
+    with pytest.raises(ValueError, match="2 target tensors but 1"):
+        L.polyak_update([torch.zeros(1), torch.zeros(1)], [torch.zeros(1)])
+    with pytest.raises(ValueError, match="tau"):
+        L.polyak_update([torch.zeros(1)], [torch.zeros(1)], tau=1.5)
+
+
+# --------------------------------------------------------------------------- #
+# Option selection and call-and-return
+# --------------------------------------------------------------------------- #
+
+N_SAMPLES = 3000
+
+
+def _q_greedy_option_1(n: int = N_SAMPLES) -> torch.Tensor:
+    return T([0.0, 1.0, 0.5]).expand(n, 3)
+
+
+def test_epsilon_greedy_zero_is_greedy():
+    gen = torch.Generator().manual_seed(0)
+    q = T([[[1.0, 3.0, 2.0], [5.0, 0.0, 1.0]], [[0.0, 0.0, 9.0], [-1.0, -3.0, -2.0]]])
+    options = L.select_options_epsilon_greedy(q, 0.0, gen)
+    assert options.shape == (2, 2)
+    assert options.dtype == torch.long
+    assert options.tolist() == [[1, 0], [2, 0]]
+
+
+def test_epsilon_greedy_one_is_uniform():
+    gen = torch.Generator().manual_seed(0)
+    options = L.select_options_epsilon_greedy(_q_greedy_option_1(), 1.0, gen)
+    freq = torch.bincount(options, minlength=3).float() / N_SAMPLES
+    # each option ~ 1/3 (std ~ 0.009 with 3000 samples)
+    assert torch.all((freq > 0.29) & (freq < 0.38)), freq
+
+
+def test_epsilon_greedy_intermediate_and_reproducible():
+    q = _q_greedy_option_1()
+    options = L.select_options_epsilon_greedy(q, 0.3, torch.Generator().manual_seed(1))
+    # greedy option 1: 0.7 + 0.3/3 = 0.8 (std ~ 0.007)
+    freq_greedy = (options == 1).float().mean()
+    assert 0.76 < freq_greedy < 0.84, freq_greedy
+    again = L.select_options_epsilon_greedy(q, 0.3, torch.Generator().manual_seed(1))
+    assert torch.equal(options, again)
+
+
+def test_boltzmann_selection_frequencies_and_low_temperature():
+    q = T([0.0, math.log(3.0)]).expand(N_SAMPLES, 2)
+    options = L.select_options_boltzmann(q, 1.0, torch.Generator().manual_seed(0))
+    # P(option 1) = 3/4 (std ~ 0.008)
+    assert 0.71 < (options == 1).float().mean() < 0.79
+    q_batched = T([[[0.0, 10.0, 0.0]] * 4] * 2)  # [B=2, T=4, n_options=3]
+    batched = L.select_options_boltzmann(q_batched, 0.01, torch.Generator().manual_seed(0))
+    assert batched.shape == (2, 4)
+    assert torch.all(batched == 1)
+
+
+def test_sample_termination_extremes():
+    gen = torch.Generator().manual_seed(0)
+    assert not L.sample_termination(torch.zeros(100), gen).any()
+    assert L.sample_termination(torch.ones(100), gen).all()
+    half = L.sample_termination(torch.full((N_SAMPLES,), 0.5), gen).float().mean()
+    assert 0.45 < half < 0.55
+
+
+def test_call_and_return_keeps_switches_and_restarts():
+    prev = T([0, 1, 2, 0])
+    beta_fired = T([False, True, False, True])
+    new = T([2, 2, 1, 1])
+    start = T([False, False, True, True])
+    # 0: beta did not fire -> keep 0; 1: fired -> new 2; 2: episode start -> new 1; 3: both -> new 1
+    assert L.call_and_return_option(prev, beta_fired, new, start).tolist() == [0, 2, 1, 1]
+
+
+def test_call_and_return_batched_over_time():
+    prev = T([[0, 0], [1, 1]])
+    fired = T([[False, True], [False, False]])
+    new = T([[3, 3], [2, 2]])
+    start = T([[False, False], [True, False]])
+    assert L.call_and_return_option(prev, fired, new, start).tolist() == [[0, 3], [2, 1]]
