@@ -1,0 +1,489 @@
+"""Tests of the RIM cell (soc_rllib/models/rim.py): thesis eqs. 3.21, 3.22 and the A2C-RIM selector.
+
+The batched cell is checked against slow, loop-based computations written straight
+from the equations (``reference_step``), in float64 so that agreement is tight.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from torch import nn
+
+from soc_rllib.models.rim import GroupLinear, GroupLSTMCell, IndexedGroupLinear, RIMCell
+
+IN = 10
+
+
+def make_cell(selector: str = "option", **kwargs) -> RIMCell:
+    """A small cell (2 comm heads, small keys) so that the tests stay fast."""
+    defaults = dict(input_size=IN, value_size=8, input_key_size=5, comm_num_heads=2, comm_key_size=3)
+    defaults.update(kwargs)
+    return RIMCell(selector=selector, **defaults)
+
+
+def random_state(cell: RIMCell, batch: int, dtype=torch.float32) -> tuple[torch.Tensor, torch.Tensor]:
+    shape = (batch, cell.num_mechanisms, cell.hidden_size)
+    return torch.randn(shape, dtype=dtype), 2.0 * torch.randn(shape, dtype=dtype)
+
+
+def options_for(cell: RIMCell, batch: int, steps: int | None = None) -> torch.Tensor | None:
+    if cell.selector != "option":
+        return None
+    shape = (batch,) if steps is None else (batch, steps)
+    return torch.randint(0, cell.num_options, shape)
+
+
+def reference_step(cell: RIMCell, x, h, c, option):
+    """One RIM step from the equations, with explicit loops (no batching tricks).
+
+    Returns (h_new, c_new, active, scores).
+    """
+    batch, k_mech, hs = h.shape
+    top_k = cell.top_k
+    if cell.selector == "option":
+        rows = torch.zeros_like(option) if cell.joint_p else option
+        scores = torch.softmax(cell.option_table[rows], dim=-1)  # eq. 3.21
+        if cell.sep_v:
+            w, b = cell.value_proj.weight, cell.value_proj.bias
+            values = torch.stack([x[i] @ w[option[i]] + b[option[i]] for i in range(batch)])
+        else:
+            values = cell.value_proj(x)
+        active = torch.zeros(batch, k_mech, dtype=torch.bool)
+        inputs = torch.zeros(batch, k_mech, cell.value_size, dtype=x.dtype)
+        for i in range(batch):
+            for k in torch.topk(scores[i], top_k).indices.tolist():
+                active[i, k] = True
+                inputs[i, k] = scores[i, k] * values[i]
+    else:
+        null = torch.zeros_like(x)
+        keys = torch.stack([cell.input_key(null), cell.input_key(x)], dim=1)  # [B, 2, dk]
+        vals = torch.stack([cell.input_value(null), cell.input_value(x)], dim=1)  # [B, 2, V]
+        scores = torch.zeros(batch, k_mech, dtype=x.dtype)
+        attended = torch.zeros(batch, k_mech, cell.value_size, dtype=x.dtype)
+        for k in range(k_mech):
+            query = h[:, k] @ cell.input_query.weight[k] + cell.input_query.bias[k]
+            logits = (keys @ query.unsqueeze(-1)).squeeze(-1) / math.sqrt(cell.input_key_size)
+            attention = torch.softmax(logits, dim=-1)  # over [null, real]
+            scores[:, k] = attention[:, 1]
+            attended[:, k] = (attention.unsqueeze(-1) * vals).sum(1)
+        active = torch.zeros(batch, k_mech, dtype=torch.bool)
+        inputs = torch.zeros_like(attended)
+        for i in range(batch):
+            for k in torch.topk(scores[i], top_k).indices.tolist():
+                active[i, k] = True
+                inputs[i, k] = attended[i, k]
+
+    lstm = cell.lstm
+    h_lstm, c_lstm = torch.zeros_like(h), torch.zeros_like(c)
+    for k in range(k_mech):
+        gates = inputs[:, k] @ lstm.weight_ih[k] + h[:, k] @ lstm.weight_hh[k] + lstm.bias[k]
+        i_g, f_g, o_g, g_g = gates.split(hs, dim=-1)  # gate order i, f, o, g
+        c_lstm[:, k] = torch.sigmoid(f_g) * c[:, k] + torch.sigmoid(i_g) * torch.tanh(g_g)
+        h_lstm[:, k] = torch.sigmoid(o_g) * torch.tanh(c_lstm[:, k])
+    h_mix = torch.where(active.unsqueeze(-1), h_lstm, h)
+
+    heads, dk, dv = cell.comm_num_heads, cell.comm_key_size, cell.comm_value_size
+    h_new = h.clone()
+    for i in range(batch):
+        if cell.sep_comm:
+            o = option[i]
+            w_qkv, b_qkv = cell.comm_qkv.weight[o], cell.comm_qkv.bias[o]
+            w_out, b_out = cell.comm_out.weight[o], cell.comm_out.bias[o]
+        else:
+            w_qkv, b_qkv = cell.comm_qkv.weight, cell.comm_qkv.bias
+            w_out, b_out = cell.comm_out.weight, cell.comm_out.bias
+        qkv = torch.stack([h_mix[i, k] @ w_qkv[k] + b_qkv[k] for k in range(k_mech)])  # [K, F]
+        q = qkv[:, : heads * dk].reshape(k_mech, heads, dk)
+        key = qkv[:, heads * dk : 2 * heads * dk].reshape(k_mech, heads, dk)
+        val = qkv[:, 2 * heads * dk :].reshape(k_mech, heads, dv)
+        read = torch.zeros(k_mech, heads, dv, dtype=x.dtype)
+        for hd in range(heads):
+            attention = torch.softmax(q[:, hd] @ key[:, hd].T / math.sqrt(dk), dim=-1)  # eq. 3.22
+            read[:, hd] = attention @ val[:, hd]
+        for k in range(k_mech):
+            if active[i, k]:
+                h_new[i, k] = h_mix[i, k] + read[k].reshape(-1) @ w_out[k] + b_out[k]
+    c_new = torch.where(active.unsqueeze(-1), c_lstm, c)
+    return h_new, c_new, active, scores
+
+
+# ---------------------------------------------------------------- building blocks
+
+
+def test_group_linear_applies_a_separate_map_per_group():
+    layer = GroupLinear(3, 5, 4)
+    x = torch.randn(7, 3, 5)
+    expected = torch.stack([x[:, g] @ layer.weight[g] + layer.bias[g] for g in range(3)], dim=1)
+    torch.testing.assert_close(layer(x), expected)
+    # leading dims are kept
+    torch.testing.assert_close(layer(x.view(7, 1, 3, 5)), expected.view(7, 1, 3, 4))
+    # forward_shared: every group's map on the same input
+    v = torch.randn(7, 5)
+    shared = torch.stack([v @ layer.weight[g] + layer.bias[g] for g in range(3)], dim=1)
+    torch.testing.assert_close(layer.forward_shared(v), shared)
+
+
+def test_indexed_group_linear_picks_one_weight_set_per_sample():
+    layer = IndexedGroupLinear(3, 2, 5, 4)
+    assert layer.weight.shape == (3, 2, 5, 4)
+    x = torch.randn(6, 2, 5)
+    index = torch.tensor([0, 2, 1, 2, 0, 1])
+    expected = torch.stack(
+        [
+            torch.stack([x[i, g] @ layer.weight[index[i], g] + layer.bias[index[i], g] for g in range(2)])
+            for i in range(6)
+        ]
+    )
+    torch.testing.assert_close(layer(x, index), expected)
+
+
+def test_group_lstm_cell_is_one_torch_lstm_per_mechanism_and_keeps_c_distinct():
+    torch.manual_seed(0)
+    cell = GroupLSTMCell(3, 5, 4)
+    x = torch.randn(6, 3, 5)
+    h0, c0 = torch.randn(6, 3, 4), torch.randn(6, 3, 4)
+    h1, c1 = cell(x, (h0, c0))
+    for k in range(3):
+        ref = nn.LSTMCell(5, 4)
+        with torch.no_grad():
+            # ours is i, f, o, g; torch's is i, f, g, o
+            def reorder(w: torch.Tensor) -> torch.Tensor:
+                i_, f_, o_, g_ = w.chunk(4, dim=0)
+                return torch.cat([i_, f_, g_, o_], dim=0)
+
+            ref.weight_ih.copy_(reorder(cell.weight_ih[k].T))
+            ref.weight_hh.copy_(reorder(cell.weight_hh[k].T))
+            ref.bias_ih.copy_(reorder(cell.bias[k]))
+            ref.bias_hh.zero_()
+        h_ref, c_ref = ref(x[:, k], (h0[:, k], c0[:, k]))
+        torch.testing.assert_close(h1[:, k], h_ref)
+        torch.testing.assert_close(c1[:, k], c_ref)
+    assert not torch.allclose(h1, c1)
+
+
+def test_initial_state_is_zeros_not_random():
+    cell = make_cell()
+    h, c = cell.initial_state(5)
+    assert h.shape == c.shape == (5, 4, 6)
+    assert torch.count_nonzero(h) == 0 and torch.count_nonzero(c) == 0
+    assert h.data_ptr() != c.data_ptr()
+
+
+# ---------------------------------------------------------------- the cell
+
+
+@pytest.mark.parametrize("selector", ["option", "standard"])
+def test_shapes_of_forward_and_forward_sequence(selector):
+    cell = make_cell(selector)
+    b, t, k, hs = 5, 7, 4, 6
+    out, (h, c), info = cell(torch.randn(b, IN), None, options_for(cell, b))
+    assert out.shape == (b, k * hs) and h.shape == c.shape == (b, k, hs)
+    assert info["active"].shape == (b, k) and info["active"].dtype == torch.bool
+    assert info["scores"].shape == (b, k)
+    out, (h, c), info = cell.forward_sequence(torch.randn(b, t, IN), (h, c), options_for(cell, b, t))
+    assert out.shape == (b, t, k * hs) and h.shape == c.shape == (b, k, hs)
+    assert info["active"].shape == (b, t, k) and info["scores"].shape == (b, t, k)
+    if selector == "option":
+        assert info["factored_state"].shape == (b, t, k * 8) == (b, t, cell.factored_state_size)
+    else:
+        assert "factored_state" not in info
+    assert cell.output_size == k * hs
+    # the output is the concatenation of the mechanisms' hidden states
+    torch.testing.assert_close(out[:, -1], h.reshape(b, -1))
+
+
+@pytest.mark.parametrize("selector", ["option", "standard"])
+@pytest.mark.parametrize("top_k", [1, 2, 4])
+def test_exactly_top_k_mechanisms_are_active(selector, top_k):
+    torch.manual_seed(1)
+    cell = make_cell(selector, top_k=top_k)
+    _, _, info = cell.forward_sequence(torch.randn(6, 5, IN), random_state(cell, 6), options_for(cell, 6, 5))
+    assert (info["active"].sum(-1) == top_k).all()
+
+
+@pytest.mark.parametrize(
+    ("selector", "ablation"),
+    [
+        ("standard", {}),
+        ("option", {}),
+        ("option", {"joint_p": True}),
+        ("option", {"sep_v": True}),
+        ("option", {"sep_comm": True}),
+        ("option", {"joint_p": True, "sep_v": True, "sep_comm": True}),
+    ],
+    ids=["standard", "option", "joint_p", "sep_v", "sep_comm", "all_ablations"],
+)
+def test_step_matches_loop_reference_from_the_equations(selector, ablation):
+    torch.manual_seed(2)
+    cell = make_cell(selector, **ablation).double()
+    x = torch.randn(5, IN, dtype=torch.float64)
+    h, c = random_state(cell, 5, torch.float64)
+    option = torch.tensor([0, 1, 2, 1, 0]) if selector == "option" else None
+    with torch.no_grad():
+        _, (h1, c1), info = cell(x, (h, c), option)
+        h_ref, c_ref, active_ref, scores_ref = reference_step(cell, x, h, c, option)
+    assert torch.equal(info["active"], active_ref)
+    torch.testing.assert_close(info["scores"], scores_ref, rtol=1e-10, atol=1e-12)
+    torch.testing.assert_close(h1, h_ref, rtol=1e-10, atol=1e-12)
+    torch.testing.assert_close(c1, c_ref, rtol=1e-10, atol=1e-12)
+
+
+def test_option_selector_picks_top_k_of_softmax_wp_and_ignores_state():
+    cell = make_cell("option", top_k=2)
+    with torch.no_grad():
+        cell.option_table.copy_(torch.tensor([[3.0, 2.0, 0.0, -1.0], [-1.0, 0.0, 2.0, 3.0], [0.0, 4.0, -2.0, 1.0]]))
+    option = torch.tensor([0, 1, 2, 0, 1, 2])
+    expected = torch.tensor([[1, 1, 0, 0], [0, 0, 1, 1], [0, 1, 0, 1]], dtype=torch.bool)[option]
+    for _ in range(2):  # any x and any state: the selection depends on the option only
+        _, _, info = cell(torch.randn(6, IN), random_state(cell, 6), option)
+        assert torch.equal(info["active"], expected)
+        torch.testing.assert_close(info["scores"], torch.softmax(cell.option_table, -1)[option])
+    scores, mask = cell.mechanism_selection()
+    assert torch.equal(mask, expected[:3])
+    assert len({tuple(row.tolist()) for row in mask}) == 3  # different options, different sets
+
+
+def _standard_cell_with_hand_set_attention(alphas: list[float], top_k: int) -> RIMCell:
+    """Queries ignore the state (zero weight) and differ by a scale ``alpha_k`` along one
+    key direction; the key difference is ``sum(x)`` along that direction. So mechanism k's
+    attention on the real input is ``sigmoid(alpha_k * sum(x) / sqrt(dk))``."""
+    cell = make_cell("standard", top_k=top_k)
+    with torch.no_grad():
+        cell.input_query.weight.zero_()
+        cell.input_query.bias.zero_()
+        cell.input_query.bias[:, 0] = torch.tensor(alphas)
+        cell.input_key.weight.zero_()
+        cell.input_key.weight[0] = 1.0
+    return cell
+
+
+def test_standard_selector_activates_the_mechanisms_attending_most_to_the_real_input():
+    cell = _standard_cell_with_hand_set_attention([1.0, -1.0, 2.0, 0.0], top_k=2)
+    x = torch.rand(4, IN) + 0.1  # sum(x) > 0: attention to the real input grows with alpha
+    state = random_state(cell, 4)
+    _, _, info = cell(x, state)
+    assert torch.equal(info["active"], torch.tensor([[1, 0, 1, 0]] * 4, dtype=torch.bool))
+    expected = torch.sigmoid(torch.tensor([1.0, -1.0, 2.0, 0.0]) * x.sum(-1, keepdim=True) / math.sqrt(5))
+    torch.testing.assert_close(info["scores"], expected)
+    _, _, info = cell(-x, state)  # sum(x) < 0: the ranking flips
+    assert torch.equal(info["active"], torch.tensor([[0, 1, 0, 1]] * 4, dtype=torch.bool))
+
+
+@pytest.mark.parametrize("selector", ["option", "standard"])
+def test_inactive_mechanisms_keep_h_and_c_bit_exactly(selector):
+    torch.manual_seed(3)
+    cell = make_cell(selector)
+    h, c = random_state(cell, 8)
+    _, (h1, c1), info = cell(torch.randn(8, IN), (h, c), options_for(cell, 8))
+    inactive = ~info["active"]
+    assert inactive.any()
+    assert torch.equal(h1[inactive], h[inactive]) and torch.equal(c1[inactive], c[inactive])
+    assert not torch.isclose(h1[~inactive], h[~inactive]).all(-1).any()
+    assert not torch.isclose(c1[~inactive], c[~inactive]).all(-1).any()
+
+
+def test_c_is_not_overwritten_by_h():
+    """With communication silenced, an active mechanism's h is exactly o * tanh(c): c
+    keeps its own values (the public code copied h into c)."""
+    torch.manual_seed(4)
+    cell = make_cell()
+    with torch.no_grad():
+        cell.comm_out.weight.zero_()
+        cell.comm_out.bias.zero_()
+        cell.lstm.bias[:, 6:12] += 3.0  # forget gate open: c accumulates beyond |h| < 1
+    _, (h, c), info = cell.forward_sequence(torch.randn(4, 6, IN), None, options_for(cell, 4, 6))
+    active = info["active"][:, -1]
+    assert not torch.isclose(h[active], c[active]).any()
+    assert (h[active].abs() < c[active].abs()).all()
+
+
+@pytest.mark.parametrize("selector", ["option", "standard"])
+def test_mechanism_inactive_for_all_samples_gets_zero_lstm_gradient(selector):
+    torch.manual_seed(5)
+    if selector == "option":
+        cell = make_cell("option")
+        with torch.no_grad():
+            cell.option_table.copy_(torch.tensor([[1.0, 2.0, 3.0, -5.0]] * 3))  # mechanism 3 always off
+        option = torch.randint(0, 3, (6,))
+        x = torch.randn(6, IN)
+    else:
+        cell = _standard_cell_with_hand_set_attention([3.0, 2.0, 1.0, -1.0], top_k=3)
+        option, x = None, torch.rand(6, IN) + 0.1
+    out, (h, c), info = cell(x, random_state(cell, 6), option)
+    assert not info["active"][:, 3].any() and info["active"][:, :3].all()
+    (out.square().sum() + c.square().sum()).backward()
+    lstm = cell.lstm
+    for p in (lstm.weight_ih, lstm.weight_hh, lstm.bias):
+        assert torch.count_nonzero(p.grad[3]) == 0
+        assert (p.grad[:3].flatten(1).abs().sum(-1) > 0).all()
+    # its own query and its update projection only serve its discarded update
+    q_cols = cell.comm_num_heads * cell.comm_key_size
+    assert torch.count_nonzero(cell.comm_qkv.weight.grad[3][:, :q_cols]) == 0
+    assert torch.count_nonzero(cell.comm_out.weight.grad[3]) == 0
+    # its (kept) state is still read by the active mechanisms through keys and values
+    assert torch.count_nonzero(cell.comm_qkv.weight.grad[3][:, q_cols:]) > 0
+
+
+def test_wp_wv_and_per_option_parameters_receive_gradient():
+    torch.manual_seed(6)
+    cell = make_cell("option", sep_v=True, sep_comm=True)
+    option = torch.tensor([[0, 1, 0], [1, 1, 0], [0, 0, 1], [1, 0, 1]])  # option 2 unused
+    out, _, info = cell.forward_sequence(torch.randn(4, 3, IN), random_state(cell, 4), option)
+    (out.square().sum() + info["factored_state"].square().sum()).backward()
+    for p in (cell.option_table, cell.value_proj.weight, cell.comm_qkv.weight, cell.comm_out.weight):
+        grad = p.grad.flatten(1)
+        assert (grad[:2].abs().sum(-1) > 0).all(), "options 0 and 1 were used: they must learn"
+        assert torch.count_nonzero(grad[2]) == 0, "option 2 was not used: no gradient"
+
+    shared = make_cell("option")
+    out, _, _ = shared.forward_sequence(torch.randn(4, 3, IN), None, option)
+    out.square().sum().backward()
+    assert torch.count_nonzero(shared.option_table.grad[:2]) > 0
+    assert torch.count_nonzero(shared.value_proj.weight.grad) > 0
+
+
+def test_ablations_change_parameter_shapes_and_still_work():
+    k, hs, v, o = 4, 6, 8, 3
+    qkv_width = 2 * (2 * 3 + hs)
+    base = make_cell("option")
+    assert isinstance(base.option_table, nn.Parameter) and base.option_table.shape == (o, k)
+    assert base.value_proj.weight.shape == (v, IN)
+    assert base.comm_qkv.weight.shape == (k, hs, qkv_width)
+    assert make_cell("option", joint_p=True).option_table.shape == (1, k)
+    assert make_cell("option", sep_v=True).value_proj.weight.shape == (o, IN, v)
+    sep_comm = make_cell("option", sep_comm=True)
+    assert sep_comm.comm_qkv.weight.shape == (o, k, hs, qkv_width)
+    assert sep_comm.comm_out.weight.shape == (o, k, 2 * hs, hs)
+    for ablation in ({"joint_p": True, "sep_v": True}, {"joint_p": True, "sep_comm": True}):
+        cell = make_cell("option", **ablation)
+        out, _, info = cell.forward_sequence(torch.randn(3, 4, IN), None, options_for(cell, 3, 4))
+        assert out.shape == (3, 4, k * hs) and torch.isfinite(out).all()
+    joint = make_cell("option", joint_p=True)
+    _, mask = joint.mechanism_selection()
+    assert mask.shape == (o, k) and (mask == mask[0]).all()
+
+
+def test_sep_comm_with_equal_weight_sets_equals_shared_communication():
+    torch.manual_seed(7)
+    shared = make_cell("option")
+    separate = make_cell("option", sep_comm=True)
+    with torch.no_grad():
+        for name, p in shared.named_parameters():
+            if name.startswith("comm_"):
+                separate.get_parameter(name).copy_(p.expand_as(separate.get_parameter(name)))
+            else:
+                separate.get_parameter(name).copy_(p)
+    x, state, option = torch.randn(5, 4, IN), random_state(shared, 5), options_for(shared, 5, 4)
+    out_a, (h_a, c_a), _ = shared.forward_sequence(x, state, option)
+    out_b, (h_b, c_b), _ = separate.forward_sequence(x, state, option)
+    torch.testing.assert_close(out_a, out_b)
+    torch.testing.assert_close(c_a, c_b)
+
+
+@pytest.mark.parametrize("selector", ["option", "standard"])
+def test_forward_sequence_equals_repeated_forward(selector):
+    torch.manual_seed(8)
+    cell = make_cell(selector)
+    x, option = torch.randn(3, 5, IN), options_for(cell, 3, 5)
+    state = random_state(cell, 3)
+    out_seq, final_seq, info_seq = cell.forward_sequence(x, state, option)
+    for t in range(5):
+        out, state, info = cell(x[:, t], state, None if option is None else option[:, t])
+        torch.testing.assert_close(out_seq[:, t], out)
+        assert torch.equal(info_seq["active"][:, t], info["active"])
+    torch.testing.assert_close(final_seq[0], state[0])
+    torch.testing.assert_close(final_seq[1], state[1])
+
+
+@pytest.mark.parametrize("selector", ["option", "standard"])
+def test_reset_mask_zeroes_the_state_before_the_step(selector):
+    torch.manual_seed(9)
+    cell = make_cell(selector)
+    x, option = torch.randn(2, 6, IN), options_for(cell, 2, 6)
+    state = random_state(cell, 2)
+    reset = torch.zeros(2, 6, dtype=torch.bool)
+    reset[0, 3] = True
+    out, _, _ = cell.forward_sequence(x, state, option, reset)
+    plain, _, _ = cell.forward_sequence(x, state, option)
+    fresh, _, _ = cell.forward_sequence(x[:1, 3:], None, None if option is None else option[:1, 3:])
+    torch.testing.assert_close(out[0, :3], plain[0, :3])
+    torch.testing.assert_close(out[0, 3:], fresh[0])
+    assert not torch.allclose(out[0, 3:], plain[0, 3:])
+    torch.testing.assert_close(out[1], plain[1])  # the other sample is untouched
+    # a reset at t = 0 discards the state passed in
+    reset0 = torch.zeros(2, 6, dtype=torch.bool)
+    reset0[:, 0] = True
+    from_zero, _, _ = cell.forward_sequence(x, None, option)
+    torch.testing.assert_close(cell.forward_sequence(x, state, option, reset0)[0], from_zero)
+
+
+@pytest.mark.parametrize("ablation", [{}, {"joint_p": True}, {"sep_v": True}], ids=["shared", "joint_p", "sep_v"])
+def test_factored_state_for_all_options_agrees_with_forward(ablation):
+    torch.manual_seed(10)
+    cell = make_cell("option", **ablation)
+    x = torch.randn(4, IN)
+    all_options = cell.factored_state_all_options(x)
+    assert all_options.shape == (4, 3, cell.factored_state_size)
+    _, mask = cell.mechanism_selection()
+    for o in range(3):
+        _, _, info = cell(x, random_state(cell, 4), torch.full((4,), o))
+        torch.testing.assert_close(all_options[:, o], info["factored_state"])
+        blocks = info["factored_state"].view(4, 4, cell.value_size)
+        assert torch.count_nonzero(blocks[:, ~mask[o]]) == 0
+        assert (blocks[:, mask[o]].abs().sum(-1) > 0).all()
+    # leading dims: [B, T, in] -> [B, T, O, K*V]
+    torch.testing.assert_close(cell.factored_state_all_options(x.view(2, 2, IN)), all_options.view(2, 2, 3, -1))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"top_k": 5}, "top_k"),
+        ({"top_k": 0}, "top_k"),
+        ({"selector": "attention"}, "selector"),
+        ({"num_options": 0}, "num_options"),
+        ({"num_options": None}, "num_options"),
+        ({"num_mechanisms": 0}, "num_mechanisms"),
+        ({"hidden_size": 0}, "hidden_size"),
+        ({"input_size": 0}, "input_size"),
+        ({"value_size": -1}, "value_size"),
+        ({"comm_num_heads": 0}, "comm_num_heads"),
+        ({"comm_key_size": 0}, "comm_key_size"),
+        ({"selector": "standard", "sep_v": True}, "sep_v"),
+        ({"selector": "standard", "joint_p": True}, "joint_p"),
+        ({"selector": "standard", "sep_comm": True}, "sep_comm"),
+    ],
+)
+def test_bad_constructor_arguments_raise_value_error_naming_the_argument(kwargs, name):
+    args = {"input_size": IN, **kwargs}
+    with pytest.raises(ValueError, match=name):
+        RIMCell(**args)
+
+
+def test_bad_call_arguments_raise_value_error():
+    cell = make_cell("option")
+    with pytest.raises(ValueError, match="option"):
+        cell(torch.randn(2, IN))
+    with pytest.raises(ValueError, match="x must"):
+        cell(torch.randn(2, IN + 1), None, torch.zeros(2, dtype=torch.long))
+    with pytest.raises(ValueError, match="reset"):
+        cell.forward_sequence(torch.randn(2, 3, IN), None, torch.zeros(2, 3, dtype=torch.long), torch.zeros(2, 4))
+    with pytest.raises(ValueError, match="selector='option'"):
+        make_cell("standard").factored_state_all_options(torch.randn(2, IN))
+
+
+def test_rim_module_does_not_import_ray():
+    path = Path(__file__).resolve().parents[2] / "soc_rllib" / "models" / "rim.py"
+    code = (
+        "import importlib.util, sys\n"
+        f"spec = importlib.util.spec_from_file_location('rim_alone', {str(path)!r})\n"
+        "module = importlib.util.module_from_spec(spec); spec.loader.exec_module(module)\n"
+        "assert not any(m == 'ray' or m.startswith('ray.') for m in sys.modules), 'rim.py imports ray'\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
