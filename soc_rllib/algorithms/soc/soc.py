@@ -1,0 +1,392 @@
+"""State-Abstracted Option-Critic (SOC): config and training loop.
+
+SOC learns options call-and-return: the policy over options is epsilon-greedy
+on the twin inter-option critics, the intra-option policy of the active option
+acts until its termination beta fires. With state abstraction (SOC) each
+option's policy reads only the top-k of K recurrent independent mechanisms,
+selected by a learned option->mechanism table; without it (OC, see
+``soc_rllib.algorithms.oc``) one LSTM reads the full state.
+
+Training is off-policy on RLlib's episode replay buffer: sequences of
+``sequence_length`` steps start from the recurrent state the EnvRunner stored,
+and a chunk that starts mid-episode warms up for ``burn_in_length`` steps
+before it contributes to the losses.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+import numpy as np
+from ray.rllib.algorithms.algorithm import Algorithm
+from ray.rllib.algorithms.algorithm_config import AlgorithmConfig, NotProvided
+from ray.rllib.connectors.learner import LearnerConnectorPipeline
+from ray.rllib.core.rl_module.rl_module import RLModuleSpec
+from ray.rllib.execution.rollout_ops import synchronous_parallel_sample
+from ray.rllib.utils.annotations import override
+from ray.rllib.utils.metrics import (
+    ENV_RUNNER_RESULTS,
+    ENV_RUNNER_SAMPLING_TIMER,
+    LEARNER_RESULTS,
+    LEARNER_UPDATE_TIMER,
+    NUM_ENV_STEPS_SAMPLED_LIFETIME,
+    REPLAY_BUFFER_ADD_DATA_TIMER,
+    REPLAY_BUFFER_SAMPLE_TIMER,
+    SYNCH_WORKER_WEIGHTS_TIMER,
+    TIMERS,
+)
+
+from soc_rllib.algorithms.presets import preset
+from soc_rllib.algorithms.soc.sequence_batch import SOCSequenceBatcher
+from soc_rllib.envs import check_env_name
+
+logger = logging.getLogger(__name__)
+
+SHARING_MODES = ("JointP", "SepV", "SepComm")
+OPTION_SELECTIONS = ("epsilon_greedy", "boltzmann")
+
+# Keys of the result dict (under ``LEARNER_RESULTS`` / the top level).
+NUM_TRANSITIONS_TRAINED_LIFETIME = "num_transitions_trained_lifetime"
+REPLAY_RATIO = "replay_ratio"
+OPTION_STATS = "options"
+
+
+class SOCConfig(AlgorithmConfig):
+    """Builds an SOC algorithm.
+
+    Example::
+
+        from soc_rllib import SOCConfig
+
+        config = SOCConfig.from_preset("minigrid-doorkey").training(num_options=4)
+        algo = config.build_algo()
+        print(algo.train()["env_runners"]["episode_return_mean"])
+    """
+
+    def __init__(self, algo_class: type | None = None) -> None:
+        super().__init__(algo_class=algo_class or SOC)
+        # Networks (thesis Table 5.2 defaults).
+        self.num_options = 3
+        self.state_abstraction = True
+        self.num_mechanisms = 4
+        self.top_k = 3
+        self.mechanism_hidden_size = 6
+        self.value_size = 32
+        self.critic_hidden_size = 32
+        self.sharing: tuple[str, ...] = ()
+        # Losses.
+        self.gamma = 0.95
+        self.lr = 5e-4
+        self.actor_lr = None
+        self.critic_lr = None
+        self.termination_lr = None
+        self.alpha = 1e-3
+        self.tau = 0.005
+        self.termination_margin = 0.0
+        self.grad_clip = 10.0
+        self.grad_clip_by = "global_norm"
+        # Policy over options.
+        self.option_selection = "epsilon_greedy"
+        self.option_epsilon = 0.1
+        self.option_temperature = 1.0
+        # Replay.
+        self.replay_ratio = 32.0
+        self.sequence_length = 20
+        self.burn_in_length = 5
+        self.train_batch_size_per_learner = 32 * 20
+        self.num_steps_sampled_before_learning_starts = 1000
+        self.replay_buffer_config = {"type": "EpisodeReplayBuffer", "capacity": 100_000}
+        # Sampling: short fragments keep the replay ratio smooth.
+        self.rollout_fragment_length = 20
+        self.min_sample_timesteps_per_iteration = 1000
+        self.min_time_s_per_iteration = None
+        self.evaluation_config = {"explore": False}
+
+    @classmethod
+    def from_preset(cls, name: str) -> SOCConfig:
+        """A config with the thesis's settings for a domain (``soc_rllib.algorithms.presets``)."""
+        settings = preset(name)
+        env = settings.pop("env")
+        return cls().environment(env).training(**settings)
+
+    @override(AlgorithmConfig)
+    def training(
+        self,
+        *,
+        num_options: int = NotProvided,
+        state_abstraction: bool = NotProvided,
+        num_mechanisms: int = NotProvided,
+        top_k: int = NotProvided,
+        mechanism_hidden_size: int = NotProvided,
+        value_size: int = NotProvided,
+        critic_hidden_size: int = NotProvided,
+        sharing: tuple[str, ...] | list[str] = NotProvided,
+        actor_lr: float | None = NotProvided,
+        critic_lr: float | None = NotProvided,
+        termination_lr: float | None = NotProvided,
+        alpha: float = NotProvided,
+        tau: float = NotProvided,
+        termination_margin: float = NotProvided,
+        option_selection: str = NotProvided,
+        option_epsilon: float = NotProvided,
+        option_temperature: float = NotProvided,
+        replay_ratio: float = NotProvided,
+        sequence_length: int = NotProvided,
+        burn_in_length: int = NotProvided,
+        replay_buffer_config: dict[str, Any] = NotProvided,
+        num_steps_sampled_before_learning_starts: int = NotProvided,
+        **kwargs,
+    ) -> SOCConfig:
+        """Sets SOC's training settings.
+
+        Args:
+            num_options: number of options |Omega|.
+            state_abstraction: True for SOC (option-attention RIM core, beta on the
+                factored state); False for OC (one LSTM, beta on the full state).
+            num_mechanisms: independent mechanisms K (thesis "IM").
+            top_k: mechanisms active per option (k_A <= K).
+            mechanism_hidden_size: LSTM size of each mechanism (thesis "hidden size").
+            value_size: size of each mechanism's share of the factored state W^V x.
+            critic_hidden_size: LSTM size of each of the four critics.
+            sharing: ablations of thesis Fig. 5-9, any of "JointP" (one W^P row for
+                all options), "SepV" (a W^V per option), "SepComm" (communication
+                weights per option).
+            actor_lr, critic_lr, termination_lr: per-component learning rates;
+                None takes ``lr``.
+            alpha: entropy temperature of the intra-option policies.
+            tau: polyak coefficient of the target critics.
+            termination_margin: xi of eq. 3.18, added to the termination advantage.
+            option_selection: "epsilon_greedy" (thesis) or "boltzmann".
+            option_epsilon: epsilon of the epsilon-greedy policy over options.
+            option_temperature: temperature of the Boltzmann policy over options.
+            replay_ratio: trained transitions per sampled env step.
+            sequence_length: steps per replayed sequence.
+            burn_in_length: steps that only warm up the recurrent state of a
+                sequence that starts mid-episode.
+            replay_buffer_config: RLlib replay buffer config (an episode buffer).
+            num_steps_sampled_before_learning_starts: env steps before the first update.
+        """
+        super().training(**kwargs)
+        settings = {
+            "num_options": num_options,
+            "state_abstraction": state_abstraction,
+            "num_mechanisms": num_mechanisms,
+            "top_k": top_k,
+            "mechanism_hidden_size": mechanism_hidden_size,
+            "value_size": value_size,
+            "critic_hidden_size": critic_hidden_size,
+            "actor_lr": actor_lr,
+            "critic_lr": critic_lr,
+            "termination_lr": termination_lr,
+            "alpha": alpha,
+            "tau": tau,
+            "termination_margin": termination_margin,
+            "option_selection": option_selection,
+            "option_epsilon": option_epsilon,
+            "option_temperature": option_temperature,
+            "replay_ratio": replay_ratio,
+            "sequence_length": sequence_length,
+            "burn_in_length": burn_in_length,
+            "num_steps_sampled_before_learning_starts": num_steps_sampled_before_learning_starts,
+        }
+        for name, value in settings.items():
+            if value is not NotProvided:
+                setattr(self, name, value)
+        if sharing is not NotProvided:
+            self.sharing = tuple(sharing)
+        if replay_buffer_config is not NotProvided:
+            self.replay_buffer_config = {**self.replay_buffer_config, **replay_buffer_config}
+        return self
+
+    @property
+    def num_sequences_per_batch(self) -> int:
+        return max(1, self.train_batch_size_per_learner // self.sequence_length)
+
+    def component_lr(self, component: str) -> float:
+        """Learning rate of ``component`` ("actor", "critic" or "termination")."""
+        specific = getattr(self, f"{component}_lr")
+        return self.lr if specific is None else specific
+
+    @override(AlgorithmConfig)
+    def validate(self) -> None:
+        super().validate()
+        self._validate_soc()
+
+    def _validate_soc(self) -> None:
+        def fail(message: str) -> None:
+            raise ValueError(f"{type(self).__name__}: {message}")
+
+        def positive_int(name: str) -> None:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                fail(f"{name} must be an integer >= 1, got {value!r}")
+
+        for name in ("num_options", "num_mechanisms", "mechanism_hidden_size", "value_size",
+                     "critic_hidden_size", "sequence_length"):
+            positive_int(name)
+        if not 1 <= self.top_k <= self.num_mechanisms:
+            fail(f"top_k must be in [1, num_mechanisms={self.num_mechanisms}], got {self.top_k!r}")
+        unknown = [mode for mode in self.sharing if mode not in SHARING_MODES]
+        if unknown:
+            fail(f"unknown sharing mode {unknown[0]!r}; allowed: {', '.join(SHARING_MODES)}")
+        if self.sharing and not self.state_abstraction:
+            fail(f"sharing={self.sharing} configures the RIM core and needs state_abstraction=True (OC has none)")
+        if self.option_selection not in OPTION_SELECTIONS:
+            fail(f"option_selection must be one of {', '.join(OPTION_SELECTIONS)}, got {self.option_selection!r}")
+        if not 0.0 <= self.option_epsilon <= 1.0:
+            fail(f"option_epsilon must be in [0, 1], got {self.option_epsilon!r}")
+        if self.option_temperature <= 0:
+            fail(f"option_temperature must be > 0, got {self.option_temperature!r}")
+        if not 0.0 < self.tau <= 1.0:
+            fail(f"tau must be in (0, 1], got {self.tau!r}")
+        if self.alpha < 0:
+            fail(f"alpha must be >= 0, got {self.alpha!r}")
+        if self.replay_ratio <= 0:
+            fail(f"replay_ratio must be > 0 (trained transitions per env step), got {self.replay_ratio!r}")
+        if not 0 <= self.burn_in_length < self.sequence_length:
+            fail(f"burn_in_length must be in [0, sequence_length={self.sequence_length}), got {self.burn_in_length!r}")
+        if self.train_batch_size_per_learner < self.sequence_length:
+            fail(
+                f"train_batch_size_per_learner={self.train_batch_size_per_learner} must hold at least one "
+                f"sequence of sequence_length={self.sequence_length} steps"
+            )
+        if "EpisodeReplayBuffer" not in self.replay_buffer_config.get("type", ""):
+            fail("replay_buffer_config['type'] must be an episode replay buffer (sequences are replayed)")
+        if isinstance(self.env, str):
+            from ray.tune.registry import ENV_CREATOR, _global_registry
+
+            if not _global_registry.contains(ENV_CREATOR, self.env):
+                check_env_name(self.env)
+
+    @property
+    @override(AlgorithmConfig)
+    def _model_config_auto_includes(self) -> dict[str, Any]:
+        # The network's shape comes from the training settings: one source of truth.
+        return super()._model_config_auto_includes | {
+            "num_options": self.num_options,
+            "state_abstraction": self.state_abstraction,
+            "num_mechanisms": self.num_mechanisms,
+            "top_k": self.top_k,
+            "mechanism_hidden_size": self.mechanism_hidden_size,
+            "value_size": self.value_size,
+            "critic_hidden_size": self.critic_hidden_size,
+            "sharing": tuple(self.sharing),
+            "option_selection": self.option_selection,
+            "option_epsilon": self.option_epsilon,
+            "option_temperature": self.option_temperature,
+        }
+
+    @override(AlgorithmConfig)
+    def get_default_rl_module_spec(self) -> RLModuleSpec:
+        from soc_rllib.algorithms.soc.soc_rl_module import SOCTorchRLModule
+
+        return RLModuleSpec(module_class=SOCTorchRLModule)
+
+    @override(AlgorithmConfig)
+    def get_default_learner_class(self):
+        from soc_rllib.algorithms.soc.soc_learner import SOCTorchLearner
+
+        return SOCTorchLearner
+
+    @override(AlgorithmConfig)
+    def build_learner_connector(self, input_observation_space, input_action_space, device=None):
+        # Sequences are cut and padded by one piece that knows the module's state layout.
+        return LearnerConnectorPipeline(
+            connectors=[
+                SOCSequenceBatcher(
+                    sequence_length=self.sequence_length, burn_in_length=self.burn_in_length, device=device
+                )
+            ],
+            input_observation_space=input_observation_space,
+            input_action_space=input_action_space,
+        )
+
+
+class SOC(Algorithm):
+    """SOC's training loop: sample, store episodes, replay sequences at a fixed replay ratio."""
+
+    @classmethod
+    @override(Algorithm)
+    def get_default_config(cls) -> SOCConfig:
+        return SOCConfig()
+
+    @override(Algorithm)
+    def setup(self, config: SOCConfig) -> None:
+        super().setup(config)
+        self._updates_owed = 0.0
+        self._transitions_trained = 0
+        self._option_counts_iteration = -1
+        self._option_counts: dict[str, Any] = {}
+
+    @override(Algorithm)
+    def training_step(self) -> None:
+        with self.metrics.log_time((TIMERS, ENV_RUNNER_SAMPLING_TIMER)):
+            episodes, env_runner_results = synchronous_parallel_sample(
+                worker_set=self.env_runner_group,
+                concat=True,
+                sample_timeout_s=self.config.sample_timeout_s,
+                _uses_new_env_runners=True,
+                _return_metrics=True,
+            )
+        self.metrics.aggregate(env_runner_results, key=ENV_RUNNER_RESULTS)
+        with self.metrics.log_time((TIMERS, REPLAY_BUFFER_ADD_DATA_TIMER)):
+            self.local_replay_buffer.add(episodes)
+        self._log_option_statistics(episodes)
+
+        sampled_lifetime = self.metrics.peek((ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME), default=0)
+        if sampled_lifetime < self.config.num_steps_sampled_before_learning_starts:
+            return
+        batch_size = self.config.train_batch_size_per_learner
+        self._updates_owed += sum(len(e) for e in episodes) * self.config.replay_ratio / batch_size
+        num_updates = int(self._updates_owed)
+        self._updates_owed -= num_updates
+        for _ in range(num_updates):
+            with self.metrics.log_time((TIMERS, REPLAY_BUFFER_SAMPLE_TIMER)):
+                sequences = self.local_replay_buffer.sample(
+                    num_items=batch_size,
+                    batch_length_T=self.config.sequence_length,
+                    n_step=1,
+                    lookback=1,
+                    gamma=self.config.gamma,
+                    sample_episodes=True,
+                )
+            with self.metrics.log_time((TIMERS, LEARNER_UPDATE_TIMER)):
+                learner_results = self.learner_group.update(
+                    episodes=sequences,
+                    timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: sampled_lifetime},
+                )
+            self.metrics.aggregate(learner_results, key=LEARNER_RESULTS)
+            self._transitions_trained += sum(len(s) for s in sequences)
+
+        self.metrics.log_value(NUM_TRANSITIONS_TRAINED_LIFETIME, self._transitions_trained, window=1)
+        self.metrics.log_value(REPLAY_RATIO, self._transitions_trained / max(sampled_lifetime, 1), window=1)
+        if num_updates:
+            with self.metrics.log_time((TIMERS, SYNCH_WORKER_WEIGHTS_TIMER)):
+                self.env_runner_group.sync_weights(
+                    from_worker_or_learner_group=self.learner_group, inference_only=True
+                )
+
+    def _log_option_statistics(self, episodes: list) -> None:
+        """Option usage, mean option duration and termination rate over this iteration's samples."""
+        if self._option_counts_iteration != self.iteration:  # a new train() call: restart the tally
+            self._option_counts_iteration = self.iteration
+            self._option_counts = {"steps": 0, "starts": 0, "fired": 0, "per_option": np.zeros(self.config.num_options)}
+        sampled = [e for e in episodes if len(e)]
+        if not sampled:
+            return
+
+        def column(key: str) -> np.ndarray:
+            return np.concatenate([np.asarray(e.get_extra_model_outputs(key)).reshape(-1) for e in sampled])
+
+        counts = self._option_counts
+        options = column("option")
+        counts["per_option"] += np.bincount(options, minlength=self.config.num_options)
+        counts["starts"] += int(column("option_switched").sum())
+        counts["fired"] += int(column("beta_fired").sum())
+        counts["steps"] += len(options)
+        steps = counts["steps"]
+        for option, count in enumerate(counts["per_option"]):
+            self.metrics.log_value((OPTION_STATS, f"usage_option_{option}"), count / steps, window=1)
+        self.metrics.log_value((OPTION_STATS, "mean_duration_steps"), steps / max(counts["starts"], 1), window=1)
+        self.metrics.log_value((OPTION_STATS, "termination_rate"), counts["fired"] / steps, window=1)

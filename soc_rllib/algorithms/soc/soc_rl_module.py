@@ -1,0 +1,223 @@
+"""SOC's RLModule: the option-critic networks, acting call-and-return.
+
+The current option and every recurrent state live in the module state, so
+RLlib's EnvRunners carry them from step to step and reset them at episode
+start with no special sampling code. At each step the module
+
+1. evaluates beta(s_t, omega_{t-1}) and samples whether the option ends,
+2. if it ended (or the episode just started: option -1) picks a new option
+   epsilon-greedily (or by Boltzmann) on min(Q_psi1, Q_psi2)(s_t),
+3. acts with the intra-option policy of the option in use.
+
+It emits the option in use, whether a new one was picked and whether beta
+fired, which the replay keeps with every step.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import gymnasium as gym
+import torch
+from ray.rllib.core.columns import Columns
+from ray.rllib.core.rl_module.apis import InferenceOnlyAPI, TargetNetworkAPI
+from ray.rllib.core.rl_module.torch import TorchRLModule
+from ray.rllib.utils.annotations import override
+
+from soc_rllib.algorithms.soc.sequence_batch import OPTIONS
+from soc_rllib.models.critics import RecurrentCriticEnsemble
+from soc_rllib.models.option_networks import OptionPolicy, TerminationNetwork
+
+# Extra model outputs stored with every sampled step.
+OPTION = "option"
+OPTION_SWITCHED = "option_switched"
+BETA_FIRED = "beta_fired"
+BETA = "beta"
+
+# Keys of the training forward pass.
+CRITIC_HIDDEN = "critic_hidden"
+TARGET_CRITIC_HIDDEN = "target_critic_hidden"
+POLICY_OUT = "policy_out"
+BETA_NEXT = "beta_next"
+
+LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
+NO_OPTION = -1
+
+
+class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
+    """Twin inter- and intra-option critics, the intra-option policy and beta.
+
+    ``model_config`` keys come from ``SOCConfig`` (``_model_config_auto_includes``).
+    """
+
+    @override(TorchRLModule)
+    def setup(self) -> None:
+        cfg = self.model_config
+        self.num_options = cfg["num_options"]
+        self.discrete = isinstance(self.action_space, gym.spaces.Discrete)
+        if not self.discrete and not (
+            isinstance(self.action_space, gym.spaces.Box) and len(self.action_space.shape) == 1
+        ):
+            raise ValueError(f"SOC supports Discrete or 1-D Box actions, got {self.action_space}")
+        self.critics = RecurrentCriticEnsemble(
+            self.observation_space, self.action_space, self.num_options, cfg["critic_hidden_size"]
+        )
+        self.policy = OptionPolicy(
+            self.observation_space,
+            self.action_space,
+            num_options=self.num_options,
+            state_abstraction=cfg["state_abstraction"],
+            num_mechanisms=cfg["num_mechanisms"],
+            top_k=cfg["top_k"],
+            mechanism_hidden_size=cfg["mechanism_hidden_size"],
+            value_size=cfg["value_size"],
+            sharing=tuple(cfg.get("sharing", ())),
+        )
+        self.termination = TerminationNetwork(
+            self.policy.termination_input_size, self.num_options, shared_input=not cfg["state_abstraction"]
+        )
+
+    # ------------------------------------------------------------------ state
+
+    @override(TorchRLModule)
+    def get_initial_state(self) -> dict[str, torch.Tensor]:
+        critic, policy = self.critics.initial_state(), self.policy.initial_state()
+        return {
+            OPTION: torch.tensor(NO_OPTION, dtype=torch.int64),
+            "critic_h": critic["h"],
+            "critic_c": critic["c"],
+            "policy_h": policy["h"],
+            "policy_c": policy["c"],
+        }
+
+    # ------------------------------------------------------------------ acting
+
+    @override(TorchRLModule)
+    def _forward_inference(self, batch: dict[str, Any], **kwargs) -> dict[str, Any]:
+        return self._act(batch, explore=False)
+
+    @override(TorchRLModule)
+    def _forward_exploration(self, batch: dict[str, Any], **kwargs) -> dict[str, Any]:
+        return self._act(batch, explore=True)
+
+    def _act(self, batch: dict[str, Any], explore: bool) -> dict[str, Any]:
+        obs = batch[Columns.OBS]  # [N, 1, ...]: RLlib adds a time axis for stateful modules
+        state = batch[Columns.STATE_IN]
+        hidden, critic_state = self.critics.unroll(obs, {"h": state["critic_h"], "c": state["critic_c"]})
+        q_psi = self.critics.inter_q(hidden[:, :, 0]).min(dim=0).values  # [N, O]
+        features = self.policy.encode(obs[:, 0])
+        beta = self.termination(self.policy.termination_input(features))  # [N, O]
+
+        previous = state[OPTION].long()
+        has_option = previous >= 0
+        beta_previous = beta.gather(-1, previous.clamp(min=0).unsqueeze(-1)).squeeze(-1)
+        ends = torch.bernoulli(beta_previous).bool() if explore else beta_previous > 0.5
+        fired = ends & has_option
+        switched = fired | ~has_option
+        option = torch.where(switched, self._select_options(q_psi, explore), previous)
+
+        dist_inputs, policy_state = self.policy.unroll(
+            features.unsqueeze(1), option.unsqueeze(1), {"h": state["policy_h"], "c": state["policy_c"]}
+        )
+        actions = self._sample_actions(dist_inputs, explore)
+        return {
+            Columns.ACTIONS: actions,
+            OPTION: option.unsqueeze(1),
+            OPTION_SWITCHED: switched.unsqueeze(1),
+            BETA_FIRED: fired.unsqueeze(1),
+            BETA: torch.where(has_option, beta_previous, torch.ones_like(beta_previous)).unsqueeze(1),
+            Columns.STATE_OUT: {
+                OPTION: option,
+                "critic_h": critic_state["h"],
+                "critic_c": critic_state["c"],
+                "policy_h": policy_state["h"],
+                "policy_c": policy_state["c"],
+            },
+        }
+
+    def _select_options(self, q_psi: torch.Tensor, explore: bool) -> torch.Tensor:
+        """The policy over options: greedy at inference, epsilon-greedy or Boltzmann when exploring."""
+        greedy = q_psi.argmax(dim=-1)
+        if not explore:
+            return greedy
+        cfg = self.model_config
+        if cfg["option_selection"] == "boltzmann":
+            probs = torch.softmax(q_psi / cfg["option_temperature"], dim=-1)
+            return torch.multinomial(probs, 1).squeeze(-1)
+        random = torch.randint_like(greedy, self.num_options)
+        explore_mask = torch.rand(greedy.shape, device=greedy.device) < cfg["option_epsilon"]
+        return torch.where(explore_mask, random, greedy)
+
+    def _sample_actions(self, dist_inputs: torch.Tensor, explore: bool) -> torch.Tensor:
+        if self.discrete:
+            if explore:
+                return torch.distributions.Categorical(logits=dist_inputs).sample()
+            return dist_inputs.argmax(dim=-1)
+        mean, _ = dist_inputs.chunk(2, dim=-1)
+        if not explore:
+            return torch.tanh(mean)
+        actions, _ = self.squashed_gaussian_sample(dist_inputs)
+        return actions
+
+    @staticmethod
+    def squashed_gaussian_sample(dist_inputs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Reparameterised tanh-Gaussian sample and its log-density (eq. 3.17)."""
+        mean, log_std = dist_inputs.chunk(2, dim=-1)
+        std = log_std.clamp(LOG_STD_MIN, LOG_STD_MAX).exp()
+        pre_tanh = mean + std * torch.randn_like(mean)
+        actions = torch.tanh(pre_tanh)
+        log_prob = torch.distributions.Normal(mean, std).log_prob(pre_tanh)
+        log_prob = log_prob - torch.log1p(-actions.pow(2) + 1e-6)
+        return actions, log_prob.sum(dim=-1)
+
+    # ------------------------------------------------------------------ training
+
+    @override(TorchRLModule)
+    def _forward_train(self, batch: dict[str, Any], **kwargs) -> dict[str, Any]:
+        """Unroll every network over sequences ``obs [N, T+1, ...]`` from the stored state."""
+        obs = batch[Columns.OBS]
+        state = batch[Columns.STATE_IN]
+        n, steps_plus_one = obs.shape[:2]
+        critic_state = {"h": state["critic_h"], "c": state["critic_c"]}
+        critic_hidden, _ = self.critics.unroll(obs, critic_state)
+        with torch.no_grad():
+            target_hidden, _ = self._target_critics.unroll(obs, critic_state)
+        features = self.policy.encode(obs.flatten(0, 1)).unflatten(0, (n, steps_plus_one))
+        policy_out, _ = self.policy.unroll(
+            features[:, :-1], batch[OPTIONS], {"h": state["policy_h"], "c": state["policy_c"]}
+        )
+        beta_next = self.termination(self.policy.termination_input(features[:, 1:]))
+        return {
+            CRITIC_HIDDEN: critic_hidden,
+            TARGET_CRITIC_HIDDEN: target_hidden,
+            POLICY_OUT: policy_out,
+            BETA_NEXT: beta_next,
+        }
+
+    # ------------------------------------------------------------------ targets
+
+    @override(TargetNetworkAPI)
+    def make_target_networks(self) -> None:
+        self._target_critics = copy.deepcopy(self.critics)
+        self._target_critics.requires_grad_(False)
+
+    @override(TargetNetworkAPI)
+    def get_target_network_pairs(self) -> list[tuple[torch.nn.Module, torch.nn.Module]]:
+        return [(self.critics, self._target_critics)]
+
+    @override(TargetNetworkAPI)
+    def forward_target(self, batch: dict[str, Any]) -> dict[str, Any]:
+        state = batch[Columns.STATE_IN]
+        hidden, _ = self._target_critics.unroll(batch[Columns.OBS], {"h": state["critic_h"], "c": state["critic_c"]})
+        return {TARGET_CRITIC_HIDDEN: hidden}
+
+    @override(InferenceOnlyAPI)
+    def get_non_inference_attributes(self) -> list[str]:
+        return ["_target_critics"]
+
+    def mechanism_selection(self) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """softmax(W^P) per option and its top-k mask ``[O, K]`` (None for OC)."""
+        if not self.model_config["state_abstraction"]:
+            return None
+        return self.policy.core.mechanism_selection()

@@ -1,0 +1,102 @@
+"""SOC's four recurrent critics, computed together.
+
+The twin inter-option critics Q_psi1, Q_psi2 (s) -> R^|Omega| and the twin
+intra-option critics Q_phi1, Q_phi2 (s, omega) -> R^|A| (discrete) or
+(s, omega, a) -> R (continuous) are independent networks with identical
+trunks: an observation encoder and an LSTM. Stacking the four LSTMs as
+"members" of one ``GroupLSTMCell`` runs them in the same few ops per step
+instead of four times as many small ones.
+
+Plain PyTorch: nothing here knows of RLlib.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import torch
+from torch import nn
+
+from soc_rllib.models.encoders import make_encoder
+from soc_rllib.models.rim import GroupLinear, GroupLSTMCell
+
+INTER, INTRA = slice(0, 2), slice(2, 4)
+NUM_MEMBERS = 4  # psi1, psi2, phi1, phi2
+
+
+class RecurrentCriticEnsemble(nn.Module):
+    """Twin inter-option and twin intra-option Q networks with LSTM trunks."""
+
+    def __init__(
+        self, observation_space: gym.Space, action_space: gym.Space, num_options: int, hidden_size: int
+    ) -> None:
+        super().__init__()
+        self.num_options = num_options
+        self.hidden_size = hidden_size
+        self.discrete = isinstance(action_space, gym.spaces.Discrete)
+        self.encoder = make_encoder(observation_space, hidden_size, members=NUM_MEMBERS)
+        self.lstm = GroupLSTMCell(NUM_MEMBERS, self.encoder.output_size, hidden_size)
+        self.inter_head = GroupLinear(2, hidden_size, num_options)
+        if self.discrete:
+            self.num_actions = int(action_space.n)
+            self.intra_head = GroupLinear(2, hidden_size, num_options * self.num_actions)
+        else:
+            action_size = int(action_space.shape[0])
+            self.intra_hidden = GroupLinear(2, hidden_size + action_size, hidden_size)
+            self.intra_out = GroupLinear(2, hidden_size, num_options)
+
+    def initial_state(self) -> dict[str, torch.Tensor]:
+        """Zero ``(h, c)`` without a batch axis: ``[members, H]`` each."""
+        zeros = self.lstm.bias.new_zeros(NUM_MEMBERS, self.hidden_size)
+        return {"h": zeros, "c": zeros.clone()}
+
+    def unroll(
+        self, obs: torch.Tensor, state: dict[str, torch.Tensor]
+    ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """Run the trunks over ``obs [N, T, ...]`` from ``state`` (``[N, members, H]`` each).
+
+        Returns the hidden states ``[members, N, T, H]`` and the final state.
+        """
+        n, t = obs.shape[:2]
+        features = self.encoder(obs.reshape(n * t, *obs.shape[2:]))  # [N*T, M, F]
+        gates = self.lstm.input_gates(features.transpose(0, 1).contiguous())  # [M, N*T, 4H]
+        # unbind, not indexing: its backward is one stack instead of a zero-filled copy per step.
+        gates = gates.view(NUM_MEMBERS, n, t, -1).unbind(dim=2)
+        h, c = state["h"].transpose(0, 1), state["c"].transpose(0, 1)  # [M, N, H]
+        hidden = []
+        for gates_t in gates:  # the recurrence; members and batch are batched
+            h, c = self.lstm.step(gates_t, h, c)
+            hidden.append(h)
+        final = {"h": h.transpose(0, 1), "c": c.transpose(0, 1)}
+        return torch.stack(hidden, dim=2), final
+
+    def inter_q(self, hidden: torch.Tensor) -> torch.Tensor:
+        """Q_psi1, Q_psi2: ``[members, *B, H]`` -> ``[2, *B, |Omega|]``."""
+        return self._group_major(self.inter_head, hidden[INTER])
+
+    def intra_q_discrete(self, hidden: torch.Tensor) -> torch.Tensor:
+        """Q_phi1, Q_phi2 for every option and action: ``[2, *B, |Omega|, |A|]``."""
+        q = self._group_major(self.intra_head, hidden[INTRA])
+        return q.unflatten(-1, (self.num_options, self.num_actions))
+
+    def intra_q_continuous(
+        self, hidden: torch.Tensor, actions: torch.Tensor, frozen: bool = False
+    ) -> torch.Tensor:
+        """Q_phi1, Q_phi2 (s, omega, a) for every option: ``[2, *B, |Omega|]``.
+
+        ``frozen=True`` evaluates with detached weights and trunk, so a policy loss
+        (eq. 3.17) sends gradient into the action only, never into the critics.
+        """
+        phi = hidden[INTRA].detach() if frozen else hidden[INTRA]
+        inputs = torch.cat([phi, actions.unsqueeze(0).expand(2, *actions.shape)], dim=-1)
+        layer_1 = torch.relu(self._group_major(self.intra_hidden, inputs, frozen))
+        return self._group_major(self.intra_out, layer_1, frozen)
+
+    @staticmethod
+    def _group_major(layer: GroupLinear, x: torch.Tensor, frozen: bool = False) -> torch.Tensor:
+        """Apply ``layer`` to group-major ``[G, *B, in]`` -> ``[G, *B, out]`` (detached weights if frozen)."""
+        weight, bias = layer.weight, layer.bias
+        if frozen:
+            weight, bias = weight.detach(), bias.detach()
+        groups, lead = x.shape[0], x.shape[1:-1]
+        y = torch.baddbmm(bias.unsqueeze(1), x.reshape(groups, -1, x.shape[-1]), weight)
+        return y.view(groups, *lead, -1)

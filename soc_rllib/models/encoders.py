@@ -1,0 +1,83 @@
+"""Observation encoders for several independent networks at once.
+
+SOC runs four critics (twin inter-option and twin intra-option Q) on the same
+observation. Each keeps its own weights; the encoder of all members takes the
+observation once. Input ``[N, *obs_shape]`` -> output ``[N, members, features]``.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import torch
+from torch import nn
+
+from soc_rllib.models.rim import GroupLinear
+
+# MiniGrid's 7x7 view: 2x2 convolutions and one 2x2 pooling reduce it to 1x1x64
+# (the architecture used for MiniGrid in the thesis's A2C/RIM code base).
+IMAGE_CHANNELS = (16, 32, 64)
+
+
+def is_image_space(space: gym.Space) -> bool:
+    return isinstance(space, gym.spaces.Box) and len(space.shape) == 3
+
+
+class GroupedImageEncoder(nn.Module):
+    """``members`` independent MiniGrid CNNs over ``[N, H, W, C]`` images (any dtype).
+
+    Measured on one CPU thread for 672 MiniGrid images, separate convolutions
+    (20 ms forward+backward for four members) beat one grouped convolution
+    (34 ms), so the members keep their own layers and share only the input cast.
+    """
+
+    def __init__(self, observation_space: gym.spaces.Box, members: int = 1) -> None:
+        super().__init__()
+        height, width, channels = observation_space.shape
+        self.members = nn.ModuleList(self._cnn(channels) for _ in range(members))
+        with torch.no_grad():
+            self.output_size = self.members[0](torch.zeros(1, channels, height, width)).shape[-1]
+
+    @staticmethod
+    def _cnn(channels: int) -> nn.Sequential:
+        c1, c2, c3 = IMAGE_CHANNELS
+        return nn.Sequential(
+            nn.Conv2d(channels, c1, 2),
+            nn.ReLU(),
+            nn.MaxPool2d(2),
+            nn.Conv2d(c1, c2, 2),
+            nn.ReLU(),
+            nn.Conv2d(c2, c3, 2),
+            nn.ReLU(),
+            nn.Flatten(),
+        )
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        images = obs.permute(0, 3, 1, 2).float()  # uint8 HWC from the env -> float NCHW
+        return torch.stack([member(images) for member in self.members], dim=1)
+
+
+class GroupedVectorEncoder(nn.Module):
+    """``members`` independent two-layer MLPs over flat vector observations."""
+
+    def __init__(self, observation_space: gym.spaces.Box, hidden_size: int, members: int = 1) -> None:
+        super().__init__()
+        self.first = GroupLinear(members, int(np.prod(observation_space.shape)), hidden_size)
+        self.second = GroupLinear(members, hidden_size, hidden_size)
+        self.output_size = hidden_size
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        hidden = torch.relu(self.first.forward_shared(obs.flatten(1).float()))
+        return torch.relu(self.second(hidden))
+
+
+def make_encoder(observation_space: gym.Space, hidden_size: int, members: int = 1) -> nn.Module:
+    """The encoder for ``observation_space``: a CNN for images, an MLP for vectors."""
+    if is_image_space(observation_space):
+        return GroupedImageEncoder(observation_space, members)
+    if isinstance(observation_space, gym.spaces.Box) and len(observation_space.shape) == 1:
+        return GroupedVectorEncoder(observation_space, hidden_size, members)
+    raise ValueError(
+        f"observation space {observation_space} is not supported: use an image Box (H, W, C) "
+        "or a flat vector Box (n,)"
+    )

@@ -1,0 +1,138 @@
+"""The intra-option policies and terminations of SOC and OC.
+
+``OptionPolicy`` encodes the observation, runs a recurrent core and ends in a
+separate linear head per option. SOC's core is the option-attention RIM cell
+(only the option's top-k mechanisms update); OC's core is a single LSTM over
+the full state. ``TerminationNetwork`` gives beta(s, omega) for every option:
+SOC feeds each option its factored state, OC the full encoded state.
+
+Plain PyTorch: nothing here knows of RLlib.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import torch
+from torch import nn
+
+from soc_rllib.models.encoders import make_encoder
+from soc_rllib.models.rim import GroupLinear, GroupLSTMCell, RIMCell
+
+ENCODER_HIDDEN = 64
+TERMINATION_HIDDEN = 32
+
+
+class OptionPolicy(nn.Module):
+    """pi(a | s, omega): encoder -> recurrent core -> per-option head.
+
+    Discrete actions: the head gives logits ``[*, |A|]``. Continuous: the mean
+    and log-std of a Gaussian ``[*, 2 |A|]``, squashed by the caller.
+    """
+
+    def __init__(
+        self,
+        observation_space: gym.Space,
+        action_space: gym.Space,
+        num_options: int,
+        state_abstraction: bool,
+        num_mechanisms: int,
+        top_k: int,
+        mechanism_hidden_size: int,
+        value_size: int,
+        sharing: tuple[str, ...] = (),
+    ) -> None:
+        super().__init__()
+        self.num_options = num_options
+        self.state_abstraction = state_abstraction
+        self.encoder = make_encoder(observation_space, ENCODER_HIDDEN, members=1)
+        features = self.encoder.output_size
+        if state_abstraction:
+            self.core = RIMCell(
+                features,
+                hidden_size=mechanism_hidden_size,
+                num_mechanisms=num_mechanisms,
+                top_k=top_k,
+                selector="option",
+                num_options=num_options,
+                value_size=value_size,
+                joint_p="JointP" in sharing,
+                sep_v="SepV" in sharing,
+                sep_comm="SepComm" in sharing,
+            )
+            core_output = self.core.output_size
+        else:
+            # OC: one LSTM as large as SOC's K mechanisms together, over the full state.
+            core_output = num_mechanisms * mechanism_hidden_size
+            self.core = GroupLSTMCell(1, features, core_output)
+        if isinstance(action_space, gym.spaces.Discrete):
+            head_size = int(action_space.n)
+        else:
+            head_size = 2 * int(action_space.shape[0])
+        self.heads = GroupLinear(num_options, core_output, head_size)
+
+    @property
+    def termination_input_size(self) -> int:
+        return self.core.factored_state_size if self.state_abstraction else self.encoder.output_size
+
+    def initial_state(self) -> dict[str, torch.Tensor]:
+        """Zero ``(h, c)`` without a batch axis: ``[K, H]`` (SOC) or ``[1, H]`` (OC)."""
+        h, c = self.core.initial_state(1)
+        return {"h": h[0], "c": c[0]}
+
+    def encode(self, obs: torch.Tensor) -> torch.Tensor:
+        """``[N, *obs_shape]`` -> ``[N, F]``."""
+        return self.encoder(obs)[:, 0]
+
+    def termination_input(self, features: torch.Tensor) -> torch.Tensor:
+        """What beta reads, per option, with no gradient into the policy.
+
+        SOC: the option's factored state (top-k scores times W^V x), ``[*, O, K*V]``.
+        OC: the full encoded state, ``[*, F]`` (shared by all options).
+        """
+        with torch.no_grad():
+            if self.state_abstraction:
+                return self.core.factored_state_all_options(features)
+            return features.detach()
+
+    def unroll(
+        self, features: torch.Tensor, options: torch.Tensor, state: dict[str, torch.Tensor]
+    ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """Run the core over ``features [N, T, F]`` with the option of each step ``[N, T]``.
+
+        Returns the head outputs of each step's option ``[N, T, head]`` and the final state.
+        """
+        h, c = state["h"], state["c"]
+        if self.state_abstraction:
+            core_out, (h, c), _ = self.core.forward_sequence(features, (h, c), options)
+        else:
+            core_out, (h, c) = self._unroll_lstm(features, h, c)
+        per_option = self.heads.forward_shared(core_out)  # [N, T, O, head]
+        index = options.long()[..., None, None].expand(*options.shape, 1, per_option.shape[-1])
+        return per_option.gather(-2, index).squeeze(-2), {"h": h, "c": c}
+
+    def _unroll_lstm(
+        self, features: torch.Tensor, h: torch.Tensor, c: torch.Tensor
+    ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
+        n, t, _ = features.shape
+        gates = self.core.input_gates(features.reshape(1, n * t, -1)).view(1, n, t, -1).unbind(dim=2)
+        h, c = h.transpose(0, 1), c.transpose(0, 1)  # [1, N, H]
+        outputs = []
+        for gates_t in gates:
+            h, c = self.core.step(gates_t, h, c)
+            outputs.append(h[0])
+        return torch.stack(outputs, dim=1), (h.transpose(0, 1), c.transpose(0, 1))
+
+
+class TerminationNetwork(nn.Module):
+    """beta(s, omega) for every option: a small MLP per option, sigmoid output ``[*, O]``."""
+
+    def __init__(self, input_size: int, num_options: int, shared_input: bool) -> None:
+        super().__init__()
+        self.shared_input = shared_input
+        self.hidden = GroupLinear(num_options, input_size, TERMINATION_HIDDEN)
+        self.out = GroupLinear(num_options, TERMINATION_HIDDEN, 1)
+
+    def forward(self, inputs: torch.Tensor) -> torch.Tensor:
+        """``inputs``: ``[*, F]`` shared by all options, or ``[*, O, F]`` one per option."""
+        hidden = self.hidden.forward_shared(inputs) if self.shared_input else self.hidden(inputs)
+        return torch.sigmoid(self.out(torch.relu(hidden))).squeeze(-1)

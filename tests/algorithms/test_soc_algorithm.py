@@ -1,0 +1,199 @@
+"""SOC and OC as RLlib algorithms: config validation, training, metrics, checkpoints."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from ray.rllib.core import DEFAULT_MODULE_ID
+from ray.rllib.core.columns import Columns
+from ray.rllib.core.rl_module.rl_module import RLModule
+
+from soc_rllib import OC, SOC, OCConfig, SOCConfig
+from soc_rllib.algorithms.presets import PRESETS
+from soc_rllib.algorithms.soc.soc_rl_module import BETA_FIRED, OPTION, OPTION_SWITCHED
+
+MINIGRID = "MiniGrid-Empty-5x5-v0"
+
+
+def small_config(config_cls=SOCConfig, env=MINIGRID, **training):
+    """A config that trains within seconds: few steps before learning, small batches."""
+    defaults = dict(
+        num_steps_sampled_before_learning_starts=100,
+        train_batch_size_per_learner=80,
+        sequence_length=10,
+        burn_in_length=2,
+        replay_ratio=4.0,
+    )
+    return (
+        config_cls()
+        .environment(env)
+        .training(**{**defaults, **training})
+        .reporting(min_sample_timesteps_per_iteration=200)
+        .debugging(seed=0)
+    )
+
+
+# ---------------------------------------------------------------- validation (no Ray needed)
+
+
+@pytest.mark.parametrize(
+    "training, message",
+    [
+        ({"top_k": 5}, r"top_k must be in \[1, num_mechanisms=4\]"),
+        ({"top_k": 0}, r"top_k must be in \[1, num_mechanisms=4\]"),
+        ({"num_options": 0}, "num_options must be an integer >= 1"),
+        ({"sharing": ("SepX",)}, "unknown sharing mode 'SepX'; allowed: JointP, SepV, SepComm"),
+        ({"option_selection": "greedy"}, "option_selection must be one of epsilon_greedy, boltzmann"),
+        ({"option_epsilon": 1.5}, r"option_epsilon must be in \[0, 1\]"),
+        ({"tau": 0.0}, r"tau must be in \(0, 1\]"),
+        ({"replay_ratio": 0}, "replay_ratio must be > 0"),
+        ({"burn_in_length": 20}, r"burn_in_length must be in \[0, sequence_length=20\)"),
+        ({"train_batch_size_per_learner": 10}, "must hold at least one sequence"),
+    ],
+)
+def test_validate_rejects_impossible_settings(training, message):
+    config = SOCConfig().environment(MINIGRID).training(**training)
+    with pytest.raises(ValueError, match=message):
+        config.validate()
+
+
+def test_validate_rejects_sharing_without_state_abstraction_and_unknown_envs():
+    with pytest.raises(ValueError, match="needs state_abstraction=True"):
+        OCConfig().environment(MINIGRID).training(sharing=["JointP"]).validate()
+    with pytest.raises(ValueError, match="unknown environment 'NoSuchEnv-v0'"):
+        SOCConfig().environment("NoSuchEnv-v0").validate()
+
+
+@pytest.mark.parametrize("name", list(PRESETS))
+def test_presets_set_the_thesis_tables(name):
+    config = SOCConfig.from_preset(name)
+    config.validate()
+    assert config.env == PRESETS[name]["env"]
+    assert config.gamma == 0.95 and config.num_options == 3
+    expected = {key: value for key, value in PRESETS[name].items() if key != "env"}
+    assert {key: getattr(config, key) for key in expected} == expected
+
+
+def test_oc_is_soc_without_state_abstraction():
+    assert OCConfig().state_abstraction is False and SOCConfig().state_abstraction is True
+    assert OCConfig().algo_class is OC and SOCConfig().algo_class is SOC
+    assert OCConfig().model_config["state_abstraction"] is False
+
+
+# ---------------------------------------------------------------- training (shared Ray)
+
+
+@pytest.fixture(scope="module")
+def trained_soc(ray_session):
+    algo = small_config().build_algo()
+    before = {k: v.clone() for k, v in algo.get_module().state_dict().items()}
+    result = algo.train()
+    yield algo, before, result
+    algo.stop()
+
+
+def test_a_training_iteration_reports_losses_q_entropy_beta_and_option_statistics(trained_soc):
+    _, _, result = trained_soc
+    learner = result["learners"][DEFAULT_MODULE_ID]
+    for key in ("inter_q_loss", "intra_q_loss", "policy_loss", "termination_loss", "mean_inter_q",
+                "mean_intra_q", "policy_entropy", "mean_beta"):
+        assert np.isfinite(learner[key]), key
+    options = result["options"]
+    assert sum(options[f"usage_option_{i}"] for i in range(3)) == pytest.approx(1.0)
+    assert options["mean_duration_steps"] >= 1.0
+    assert 0.0 <= options["termination_rate"] <= 1.0
+    active = [[learner[f"active_mechanisms/option_{o}/mechanism_{m}"] for m in range(4)] for o in range(3)]
+    assert all(sum(row) == 3 for row in active), "top_k=3 mechanisms per option"
+    assert result["replay_ratio"] > 0
+
+
+def test_option_table_value_projection_and_heads_learn(trained_soc):
+    algo, before, _ = trained_soc
+    after = algo.get_module().state_dict()
+    for name in ("policy.core.option_table", "policy.core.value_proj.weight", "policy.heads.weight",
+                 "termination.out.weight", "critics.inter_head.weight", "critics.intra_head.weight"):
+        assert not torch.equal(before[name], after[name]), f"{name} did not change"
+
+
+def test_target_critics_move_by_polyak_averaging(trained_soc):
+    algo, before, _ = trained_soc
+    learner_module = algo.learner_group._learner.module[DEFAULT_MODULE_ID]
+    online = dict(learner_module.critics.named_parameters())
+    target = dict(learner_module._target_critics.named_parameters())
+    name = "inter_head.weight"
+    assert not torch.equal(target[name], online[name]), "targets must lag the online critics"
+    assert not torch.equal(target[name], before[f"critics.{name}"]), "targets must move"
+
+
+def test_env_runner_episodes_carry_option_persistence(trained_soc):
+    algo, _, _ = trained_soc
+    episodes = algo.env_runner.sample(num_timesteps=300, random_actions=False)
+    for episode in episodes:
+        options = np.asarray(episode.get_extra_model_outputs(OPTION)).reshape(-1)
+        switched = np.asarray(episode.get_extra_model_outputs(OPTION_SWITCHED)).reshape(-1)
+        fired = np.asarray(episode.get_extra_model_outputs(BETA_FIRED)).reshape(-1)
+        if episode.t_started == 0:
+            assert switched[0] and not fired[0], "an episode starts with a fresh option"
+        changed = np.flatnonzero(options[1:] != options[:-1]) + 1
+        assert switched[changed].all(), "the option changes only where a new one was picked"
+        assert (fired[1:] == switched[1:]).all(), "after the first step, a new option means beta fired"
+
+
+def test_checkpoint_round_trip_and_module_acts_alone(trained_soc, tmp_path):
+    algo, _, _ = trained_soc
+    path = algo.save_to_path(tmp_path / "soc")
+    restored = SOC.from_checkpoint(path)
+    try:
+        original_weights = algo.get_module().state_dict()
+        restored_weights = restored.get_module().state_dict()
+        assert set(original_weights) == set(restored_weights)
+        assert all(torch.equal(original_weights[k], restored_weights[k]) for k in original_weights)
+        assert np.isfinite(restored.train()["learners"][DEFAULT_MODULE_ID]["inter_q_loss"])
+    finally:
+        restored.stop()
+    module = RLModule.from_checkpoint(Path(path) / "learner_group" / "learner" / "rl_module" / DEFAULT_MODULE_ID)
+    obs = torch.as_tensor(algo.env_runner.env.unwrapped.observation_space.sample()[:1]).unsqueeze(1)
+    state = {k: v.unsqueeze(0) for k, v in module.get_initial_state().items()}
+    out = module.forward_inference({Columns.OBS: obs, Columns.STATE_IN: state})
+    assert out[Columns.ACTIONS].shape == (1, 1)
+    assert 0 <= int(out[OPTION]) < 3
+
+
+def test_gradient_clipping_bounds_each_optimizers_global_norm(trained_soc):
+    algo, _, _ = trained_soc
+    learner = algo.learner_group._learner
+    params = {pid: p for pid, p in learner._params.items()}
+    huge = {pid: torch.full_like(p, 1e3) for pid, p in params.items()}
+    clipped = learner.postprocess_gradients_for_module(
+        module_id=DEFAULT_MODULE_ID, config=learner.config, module_gradients_dict=dict(huge)
+    )
+    for name, optimizer in learner.get_optimizers_for_module(DEFAULT_MODULE_ID):
+        grads = learner.filter_param_dict_for_optimizer(clipped, optimizer)
+        norm = torch.sqrt(sum((g**2).sum() for g in grads.values()))
+        assert norm <= learner.config.grad_clip * 1.0001, name
+
+
+@pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])
+def test_continuous_actions_train_with_finite_losses(ray_session, config_cls):
+    algo = small_config(config_cls, env="SparseReacher-v0").build_algo()
+    try:
+        for _ in range(2):
+            result = algo.train()
+        learner = result["learners"][DEFAULT_MODULE_ID]
+        for key in ("inter_q_loss", "intra_q_loss", "policy_loss", "termination_loss"):
+            assert np.isfinite(learner[key]), key
+    finally:
+        algo.stop()
+
+
+@pytest.mark.parametrize("sharing", [("JointP",), ("SepV",), ("SepComm",), ("JointP", "SepV", "SepComm")])
+def test_sharing_ablations_train(ray_session, sharing):
+    algo = small_config(sharing=sharing).build_algo()
+    try:
+        result = algo.train()
+        assert np.isfinite(result["learners"][DEFAULT_MODULE_ID]["inter_q_loss"])
+    finally:
+        algo.stop()

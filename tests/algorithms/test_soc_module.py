@@ -1,0 +1,181 @@
+"""SOC's RLModule and sequence batcher on their own: shapes, option execution, targets."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from ray.rllib.core.columns import Columns
+from ray.rllib.core.rl_module.rl_module import RLModuleSpec
+from ray.rllib.env.single_agent_episode import SingleAgentEpisode
+
+from soc_rllib import OCConfig, SOCConfig
+from soc_rllib.algorithms.soc.sequence_batch import LOSS_MASK, OPTIONS, SEQ_LENS, SOCSequenceBatcher
+from soc_rllib.algorithms.soc.soc_rl_module import BETA_FIRED, OPTION, OPTION_SWITCHED, SOCTorchRLModule
+from soc_rllib.envs import make_env
+
+MINIGRID = "MiniGrid-Empty-5x5-v0"
+
+
+def build_module(config_cls=SOCConfig, env_name=MINIGRID, **training) -> SOCTorchRLModule:
+    config = config_cls().environment(env_name).training(**training)
+    env = make_env(env_name)
+    spec = RLModuleSpec(
+        module_class=SOCTorchRLModule,
+        observation_space=env.observation_space,
+        action_space=env.action_space,
+        model_config=config.model_config,
+    )
+    return spec.build()
+
+
+def batched_initial_state(module, n):
+    return {k: v.unsqueeze(0).expand(n, *v.shape).clone() for k, v in module.get_initial_state().items()}
+
+
+def act(module, obs, state, explore=True):
+    batch = {Columns.OBS: torch.as_tensor(obs).unsqueeze(1), Columns.STATE_IN: state}
+    with torch.no_grad():
+        out = module.forward_exploration(batch) if explore else module.forward_inference(batch)
+    return out, out[Columns.STATE_OUT]
+
+
+@pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])
+def test_acting_shapes_and_state_round_trip(config_cls):
+    module = build_module(config_cls)
+    n = 5
+    obs = np.stack([make_env(MINIGRID).reset(seed=i)[0] for i in range(n)])
+    state = batched_initial_state(module, n)
+    assert (state[OPTION] == -1).all()
+    out, state_out = act(module, obs, state)
+    assert out[Columns.ACTIONS].shape == (n, 1) and out[Columns.ACTIONS].dtype == torch.int64
+    assert out[OPTION].shape == (n, 1) and ((0 <= out[OPTION]) & (out[OPTION] < 3)).all()
+    assert out[OPTION_SWITCHED].all(), "the first step of an episode always picks an option"
+    assert not out[BETA_FIRED].any(), "beta cannot fire before an option exists"
+    assert set(state_out) == set(state)
+    for key, value in state_out.items():
+        assert value.shape == state[key].shape, key
+
+
+def _set_termination(module, logit: float) -> None:
+    """Make beta ~= sigmoid(logit) for every option and state."""
+    with torch.no_grad():
+        module.termination.out.weight.zero_()
+        module.termination.out.bias.fill_(logit)
+
+
+def test_option_persists_while_beta_does_not_fire_and_switches_when_it_does():
+    module = build_module(option_epsilon=1.0)  # a fresh option is uniformly random
+    n, steps = 16, 12
+    env_obs = np.stack([make_env(MINIGRID).reset(seed=i)[0] for i in range(n)])
+
+    _set_termination(module, -30.0)  # beta ~ 0: options never end
+    state = batched_initial_state(module, n)
+    options = []
+    for _ in range(steps):
+        out, state = act(module, env_obs, state)
+        options.append(out[OPTION][:, 0])
+        assert not out[BETA_FIRED].any()
+    options = torch.stack(options)
+    assert (options == options[0]).all(), "an option must persist until beta fires"
+
+    _set_termination(module, 30.0)  # beta ~ 1: every step ends the option and picks anew
+    switched = []
+    for _ in range(steps):
+        out, state = act(module, env_obs, state)
+        assert out[BETA_FIRED].all() and out[OPTION_SWITCHED].all()
+        switched.append(out[OPTION][:, 0])
+    assert len(torch.stack(switched).unique()) == 3, "with epsilon=1 new options are drawn uniformly"
+
+
+def test_inference_is_greedy_over_options_and_actions():
+    module = build_module()
+    obs = np.stack([make_env(MINIGRID).reset(seed=i)[0] for i in range(4)])
+    state = batched_initial_state(module, 4)
+    first, _ = act(module, obs, state, explore=False)
+    second, _ = act(module, obs, state, explore=False)
+    assert torch.equal(first[Columns.ACTIONS], second[Columns.ACTIONS])
+    assert torch.equal(first[OPTION], second[OPTION])
+
+
+def test_continuous_actions_are_squashed_into_the_box():
+    module = build_module(env_name="SparseReacher-v0")
+    obs = np.stack([make_env("SparseReacher-v0").reset(seed=i)[0] for i in range(6)])
+    out, _ = act(module, obs, batched_initial_state(module, 6))
+    actions = out[Columns.ACTIONS]
+    assert actions.shape == (6, 1, 2) and actions.dtype == torch.float32
+    assert (actions.abs() < 1).all()
+
+
+def test_squashed_gaussian_log_prob_matches_change_of_variables():
+    dist_inputs = torch.tensor([[0.3, -0.2, -0.5, 0.1]])  # mean (0.3, -0.2), log_std (-0.5, 0.1)
+    torch.manual_seed(0)
+    actions, log_prob = SOCTorchRLModule.squashed_gaussian_sample(dist_inputs)
+    pre_tanh = torch.atanh(actions)
+    std = torch.tensor([-0.5, 0.1]).exp()
+    expected = torch.distributions.Normal(torch.tensor([0.3, -0.2]), std).log_prob(pre_tanh[0]).sum()
+    expected -= torch.log(1 - actions[0] ** 2 + 1e-6).sum()
+    assert torch.allclose(log_prob[0], expected, atol=1e-5)
+
+
+def test_sequence_batcher_pads_masks_and_marks_only_termination():
+    module = build_module()
+    initial = {k: v.numpy() for k, v in module.get_initial_state().items()}
+    obs_space, act_space = module.observation_space, module.action_space
+
+    def episode(length, terminated, truncated, t_started=0):
+        obs = [obs_space.sample() for _ in range(length + 1)]
+        state_outs = {k: np.stack([v + i + 1 for i in range(length)]) for k, v in initial.items()}
+        return SingleAgentEpisode(
+            observations=obs,
+            actions=[act_space.sample() for _ in range(length)],
+            rewards=[float(i) for i in range(length)],
+            extra_model_outputs={OPTION: [i % 3 for i in range(length)], Columns.STATE_OUT: [
+                {k: v[i] for k, v in state_outs.items()} for i in range(length)]},
+            terminated=terminated,
+            truncated=truncated,
+            observation_space=obs_space,
+            action_space=act_space,
+            t_started=t_started,
+            len_lookback_buffer=0,
+        )
+
+    episodes = [episode(3, terminated=True, truncated=False), episode(5, terminated=False, truncated=True)]
+    batcher = SOCSequenceBatcher(sequence_length=6, burn_in_length=2)
+    batch = batcher(rl_module={"default_policy": module}, batch={}, episodes=episodes)["default_policy"]
+    assert batch[Columns.OBS].shape == (2, 7, 7, 7, 3)
+    assert batch[Columns.OBS].dtype == torch.uint8
+    assert batch[OPTIONS].tolist() == [[0, 1, 2, 0, 0, 0], [0, 1, 2, 0, 1, 0]]
+    assert batch[SEQ_LENS].tolist() == [3, 5]
+    # Termination is flagged on the last real step; a truncation is not a termination.
+    assert batch[Columns.TERMINATEDS].tolist() == [[False, False, True, False, False, False], [False] * 6]
+    # Episodes starting at t=0 need no burn-in: only padding is masked.
+    assert batch[LOSS_MASK].tolist() == [[True] * 3 + [False] * 3, [True] * 5 + [False]]
+    assert (batch[Columns.STATE_IN][OPTION] == -1).all()
+
+
+def test_sequence_batcher_starts_a_mid_episode_chunk_from_the_stored_state_with_burn_in():
+    module = build_module()
+    obs_space, act_space = module.observation_space, module.action_space
+    initial = {k: v.numpy() for k, v in module.get_initial_state().items()}
+    length = 8
+    full = SingleAgentEpisode(
+        observations=[obs_space.sample() for _ in range(length + 1)],
+        actions=[act_space.sample() for _ in range(length)],
+        rewards=[0.0] * length,
+        extra_model_outputs={
+            OPTION: [1] * length,
+            Columns.STATE_OUT: [{k: v + 10 * (i + 1) for k, v in initial.items()} for i in range(length)],
+        },
+        observation_space=obs_space,
+        action_space=act_space,
+        len_lookback_buffer=0,
+    )
+    chunk = full.slice(slice(3, 7), len_lookback_buffer=1)  # steps 3..6, as the replay buffer cuts it
+    batcher = SOCSequenceBatcher(sequence_length=5, burn_in_length=2)
+    batch = batcher(rl_module={"default_policy": module}, batch={}, episodes=[chunk])["default_policy"]
+    # The state before step 3 is what the EnvRunner emitted after step 2.
+    assert torch.allclose(batch[Columns.STATE_IN]["critic_h"][0], torch.as_tensor(initial["critic_h"] + 30))
+    assert batch[LOSS_MASK].tolist() == [[False, False, True, True, False]]
+    np.testing.assert_array_equal(batch[Columns.OBS][0, :5].numpy(), np.stack(full.get_observations(slice(3, 8))))
