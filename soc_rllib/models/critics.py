@@ -1,11 +1,14 @@
-"""SOC's four recurrent critics, computed together.
+"""SOC's recurrent critics: twin inter-option and twin intra-option Q, computed together.
 
 The twin inter-option critics Q_psi1, Q_psi2 (s) -> R^|Omega| and the twin
 intra-option critics Q_phi1, Q_phi2 (s, omega) -> R^|A| (discrete) or
-(s, omega, a) -> R (continuous) are independent networks with identical
-trunks: an observation encoder and an LSTM. Stacking the four LSTMs as
-"members" of one ``GroupLSTMCell`` runs them in the same few ops per step
-instead of four times as many small ones.
+(s, omega, a) -> R (continuous) read the full state through a trunk (an
+observation encoder and an LSTM). Twin i of the inter-option critic and twin i
+of the intra-option critic share trunk i, with a head each; the two twins share
+nothing, so the min over twins keeps its bias correction. One trunk per twin
+instead of one per critic halves the critics' cost (the MiniGrid CNN dominates
+an update). Both trunks' LSTMs are members of one ``GroupLSTMCell``: one op per
+step for both.
 
 Plain PyTorch: nothing here knows of RLlib.
 """
@@ -19,12 +22,11 @@ from torch import nn
 from soc_rllib.models.encoders import make_encoder
 from soc_rllib.models.rim import GroupLinear, GroupLSTMCell
 
-INTER, INTRA = slice(0, 2), slice(2, 4)
-NUM_MEMBERS = 4  # psi1, psi2, phi1, phi2
+NUM_TWINS = 2  # trunk i serves Q_psi_i and Q_phi_i
 
 
 class RecurrentCriticEnsemble(nn.Module):
-    """Twin inter-option and twin intra-option Q networks with LSTM trunks."""
+    """Twin inter-option and twin intra-option Q networks on two LSTM trunks (one per twin)."""
 
     def __init__(
         self, observation_space: gym.Space, action_space: gym.Space, num_options: int, hidden_size: int
@@ -33,8 +35,8 @@ class RecurrentCriticEnsemble(nn.Module):
         self.num_options = num_options
         self.hidden_size = hidden_size
         self.discrete = isinstance(action_space, gym.spaces.Discrete)
-        self.encoder = make_encoder(observation_space, hidden_size, members=NUM_MEMBERS)
-        self.lstm = GroupLSTMCell(NUM_MEMBERS, self.encoder.output_size, hidden_size)
+        self.encoder = make_encoder(observation_space, hidden_size, members=NUM_TWINS)
+        self.lstm = GroupLSTMCell(NUM_TWINS, self.encoder.output_size, hidden_size)
         self.inter_head = GroupLinear(2, hidden_size, num_options)
         if self.discrete:
             self.num_actions = int(action_space.n)
@@ -45,37 +47,37 @@ class RecurrentCriticEnsemble(nn.Module):
             self.intra_out = GroupLinear(2, hidden_size, num_options)
 
     def initial_state(self) -> dict[str, torch.Tensor]:
-        """Zero ``(h, c)`` without a batch axis: ``[members, H]`` each."""
-        zeros = self.lstm.bias.new_zeros(NUM_MEMBERS, self.hidden_size)
+        """Zero ``(h, c)`` without a batch axis: ``[twins, H]`` each."""
+        zeros = self.lstm.bias.new_zeros(NUM_TWINS, self.hidden_size)
         return {"h": zeros, "c": zeros.clone()}
 
     def unroll(
         self, obs: torch.Tensor, state: dict[str, torch.Tensor]
     ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        """Run the trunks over ``obs [N, T, ...]`` from ``state`` (``[N, members, H]`` each).
+        """Run both trunks over ``obs [N, T, ...]`` from ``state`` (``[N, twins, H]`` each).
 
-        Returns the hidden states ``[members, N, T, H]`` and the final state.
+        Returns the hidden states ``[twins, N, T, H]`` and the final state.
         """
         n, t = obs.shape[:2]
         features = self.encoder(obs.reshape(n * t, *obs.shape[2:]))  # [N*T, M, F]
         gates = self.lstm.input_gates(features.transpose(0, 1).contiguous())  # [M, N*T, 4H]
         # unbind, not indexing: its backward is one stack instead of a zero-filled copy per step.
-        gates = gates.view(NUM_MEMBERS, n, t, -1).unbind(dim=2)
+        gates = gates.view(NUM_TWINS, n, t, -1).unbind(dim=2)
         h, c = state["h"].transpose(0, 1), state["c"].transpose(0, 1)  # [M, N, H]
         hidden = []
-        for gates_t in gates:  # the recurrence; members and batch are batched
+        for gates_t in gates:  # the recurrence; twins and batch are batched
             h, c = self.lstm.step(gates_t, h, c)
             hidden.append(h)
         final = {"h": h.transpose(0, 1), "c": c.transpose(0, 1)}
         return torch.stack(hidden, dim=2), final
 
     def inter_q(self, hidden: torch.Tensor) -> torch.Tensor:
-        """Q_psi1, Q_psi2: ``[members, *B, H]`` -> ``[2, *B, |Omega|]``."""
-        return self._group_major(self.inter_head, hidden[INTER])
+        """Q_psi1, Q_psi2: ``[twins, *B, H]`` -> ``[2, *B, |Omega|]``."""
+        return self._group_major(self.inter_head, hidden)
 
     def intra_q_discrete(self, hidden: torch.Tensor) -> torch.Tensor:
         """Q_phi1, Q_phi2 for every option and action: ``[2, *B, |Omega|, |A|]``."""
-        q = self._group_major(self.intra_head, hidden[INTRA])
+        q = self._group_major(self.intra_head, hidden)
         return q.unflatten(-1, (self.num_options, self.num_actions))
 
     def intra_q_continuous(
@@ -86,7 +88,7 @@ class RecurrentCriticEnsemble(nn.Module):
         ``frozen=True`` evaluates with detached weights and trunk, so a policy loss
         (eq. 3.17) sends gradient into the action only, never into the critics.
         """
-        phi = hidden[INTRA].detach() if frozen else hidden[INTRA]
+        phi = hidden.detach() if frozen else hidden
         inputs = torch.cat([phi, actions.unsqueeze(0).expand(2, *actions.shape)], dim=-1)
         layer_1 = torch.relu(self._group_major(self.intra_hidden, inputs, frozen))
         return self._group_major(self.intra_out, layer_1, frozen)

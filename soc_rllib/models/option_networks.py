@@ -20,6 +20,9 @@ from soc_rllib.models.rim import GroupLinear, GroupLSTMCell, RIMCell
 
 ENCODER_HIDDEN = 64
 TERMINATION_HIDDEN = 32
+# Eq. 3.22 is one softmax attention; with 6-unit mechanisms a small key suffices.
+COMM_NUM_HEADS = 1
+COMM_KEY_SIZE = 16
 
 
 class OptionPolicy(nn.Module):
@@ -58,6 +61,8 @@ class OptionPolicy(nn.Module):
                 joint_p="JointP" in sharing,
                 sep_v="SepV" in sharing,
                 sep_comm="SepComm" in sharing,
+                comm_num_heads=COMM_NUM_HEADS,
+                comm_key_size=COMM_KEY_SIZE,
             )
             core_output = self.core.output_size
         else:

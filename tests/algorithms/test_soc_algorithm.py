@@ -19,7 +19,7 @@ MINIGRID = "MiniGrid-Empty-5x5-v0"
 
 
 def small_config(config_cls=SOCConfig, env=MINIGRID, **training):
-    """A config that trains within seconds: few steps before learning, small batches."""
+    """A config that trains within seconds: few steps before learning, small batches, local sampling."""
     defaults = dict(
         num_steps_sampled_before_learning_starts=100,
         train_batch_size_per_learner=80,
@@ -31,6 +31,7 @@ def small_config(config_cls=SOCConfig, env=MINIGRID, **training):
         config_cls()
         .environment(env)
         .training(**{**defaults, **training})
+        .env_runners(num_env_runners=0, num_envs_per_env_runner=2, rollout_fragment_length=20)
         .reporting(min_sample_timesteps_per_iteration=200)
         .debugging(seed=0)
     )
@@ -42,8 +43,8 @@ def small_config(config_cls=SOCConfig, env=MINIGRID, **training):
 @pytest.mark.parametrize(
     "training, message",
     [
-        ({"top_k": 5}, r"top_k must be in \[1, num_mechanisms=4\]"),
-        ({"top_k": 0}, r"top_k must be in \[1, num_mechanisms=4\]"),
+        ({"top_k": 5}, r"top_k must be an integer in \[1, num_mechanisms=4\]"),
+        ({"top_k": 0}, r"top_k must be an integer in \[1, num_mechanisms=4\]"),
         ({"num_options": 0}, "num_options must be an integer >= 1"),
         ({"sharing": ("SepX",)}, "unknown sharing mode 'SepX'; allowed: JointP, SepV, SepComm"),
         ({"option_selection": "greedy"}, "option_selection must be one of epsilon_greedy, boltzmann"),
@@ -195,5 +196,19 @@ def test_sharing_ablations_train(ray_session, sharing):
     try:
         result = algo.train()
         assert np.isfinite(result["learners"][DEFAULT_MODULE_ID]["inter_q_loss"])
+    finally:
+        algo.stop()
+
+
+def test_remote_env_runner_samples_while_the_learner_trains(ray_session):
+    algo = small_config().env_runners(num_env_runners=1, num_envs_per_env_runner=2).build_algo()
+    try:
+        first = algo.train()
+        second = algo.train()
+        assert algo.env_runner_group.num_in_flight_async_reqs("soc_sample") == 1, "the next fragment is on its way"
+        sampled = [r["env_runners"]["num_env_steps_sampled_lifetime"] for r in (first, second)]
+        assert sampled[0] >= 200 and sampled[1] >= sampled[0] + 200
+        assert np.isfinite(second["learners"][DEFAULT_MODULE_ID]["inter_q_loss"])
+        assert second["replay_ratio"] > 0
     finally:
         algo.stop()

@@ -38,8 +38,8 @@ from ray.rllib.utils.metrics import (
 )
 
 from soc_rllib.algorithms.presets import preset
+from soc_rllib.algorithms.validation import check_env, check_mechanisms, check_positive_ints, fail
 from soc_rllib.algorithms.soc.sequence_batch import SOCSequenceBatcher
-from soc_rllib.envs import check_env_name
 
 logger = logging.getLogger(__name__)
 
@@ -94,14 +94,21 @@ class SOCConfig(AlgorithmConfig):
         self.replay_ratio = 32.0
         self.sequence_length = 20
         self.burn_in_length = 5
-        self.train_batch_size_per_learner = 32 * 20
+        # 64 sequences of 20 steps: per transition, larger batches cost less (measured:
+        # 59 ms for 640 transitions, 95 ms for 1280 on one core).
+        self.train_batch_size_per_learner = 64 * 20
         self.num_steps_sampled_before_learning_starts = 1000
         self.replay_buffer_config = {"type": "EpisodeReplayBuffer", "capacity": 100_000}
-        # Sampling: short fragments keep the replay ratio smooth.
-        self.rollout_fragment_length = 20
+        # Sampling: 8 envs x 100 steps per request to the EnvRunner; shorter fragments
+        # spend more of each iteration waiting on requests (measured on DoorKey:
+        # 366 env steps/s with 20, 399 with 50, 416 with 100).
+        self.rollout_fragment_length = 100
         self.min_sample_timesteps_per_iteration = 1000
         self.min_time_s_per_iteration = None
-        self.evaluation_config = {"explore": False}
+        # One remote EnvRunner samples on another core while the Learner trains
+        # (see SOC._sample_episodes); vectorised envs amortise its acting forward pass.
+        self.num_env_runners = 1
+        self.num_envs_per_env_runner = 8
 
     @classmethod
     def from_preset(cls, name: str) -> SOCConfig:
@@ -214,50 +221,36 @@ class SOCConfig(AlgorithmConfig):
         self._validate_soc()
 
     def _validate_soc(self) -> None:
-        def fail(message: str) -> None:
-            raise ValueError(f"{type(self).__name__}: {message}")
-
-        def positive_int(name: str) -> None:
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                fail(f"{name} must be an integer >= 1, got {value!r}")
-
-        for name in ("num_options", "num_mechanisms", "mechanism_hidden_size", "value_size",
-                     "critic_hidden_size", "sequence_length"):
-            positive_int(name)
-        if not 1 <= self.top_k <= self.num_mechanisms:
-            fail(f"top_k must be in [1, num_mechanisms={self.num_mechanisms}], got {self.top_k!r}")
+        check_positive_ints(self, "num_options", "critic_hidden_size", "sequence_length")
+        check_mechanisms(self)
         unknown = [mode for mode in self.sharing if mode not in SHARING_MODES]
         if unknown:
-            fail(f"unknown sharing mode {unknown[0]!r}; allowed: {', '.join(SHARING_MODES)}")
+            fail(self, f"unknown sharing mode {unknown[0]!r}; allowed: {', '.join(SHARING_MODES)}")
         if self.sharing and not self.state_abstraction:
-            fail(f"sharing={self.sharing} configures the RIM core and needs state_abstraction=True (OC has none)")
+            fail(self, f"sharing={self.sharing} configures the RIM core and needs state_abstraction=True (OC has none)")
         if self.option_selection not in OPTION_SELECTIONS:
-            fail(f"option_selection must be one of {', '.join(OPTION_SELECTIONS)}, got {self.option_selection!r}")
+            fail(self, f"option_selection must be one of {', '.join(OPTION_SELECTIONS)}, got {self.option_selection!r}")
         if not 0.0 <= self.option_epsilon <= 1.0:
-            fail(f"option_epsilon must be in [0, 1], got {self.option_epsilon!r}")
+            fail(self, f"option_epsilon must be in [0, 1], got {self.option_epsilon!r}")
         if self.option_temperature <= 0:
-            fail(f"option_temperature must be > 0, got {self.option_temperature!r}")
+            fail(self, f"option_temperature must be > 0, got {self.option_temperature!r}")
         if not 0.0 < self.tau <= 1.0:
-            fail(f"tau must be in (0, 1], got {self.tau!r}")
+            fail(self, f"tau must be in (0, 1], got {self.tau!r}")
         if self.alpha < 0:
-            fail(f"alpha must be >= 0, got {self.alpha!r}")
+            fail(self, f"alpha must be >= 0, got {self.alpha!r}")
         if self.replay_ratio <= 0:
-            fail(f"replay_ratio must be > 0 (trained transitions per env step), got {self.replay_ratio!r}")
+            fail(self, f"replay_ratio must be > 0 (trained transitions per env step), got {self.replay_ratio!r}")
         if not 0 <= self.burn_in_length < self.sequence_length:
-            fail(f"burn_in_length must be in [0, sequence_length={self.sequence_length}), got {self.burn_in_length!r}")
+            fail(self, f"burn_in_length must be in [0, sequence_length={self.sequence_length}), got {self.burn_in_length!r}")
         if self.train_batch_size_per_learner < self.sequence_length:
             fail(
+                self,
                 f"train_batch_size_per_learner={self.train_batch_size_per_learner} must hold at least one "
-                f"sequence of sequence_length={self.sequence_length} steps"
+                f"sequence of sequence_length={self.sequence_length} steps",
             )
         if "EpisodeReplayBuffer" not in self.replay_buffer_config.get("type", ""):
-            fail("replay_buffer_config['type'] must be an episode replay buffer (sequences are replayed)")
-        if isinstance(self.env, str):
-            from ray.tune.registry import ENV_CREATOR, _global_registry
-
-            if not _global_registry.contains(ENV_CREATOR, self.env):
-                check_env_name(self.env)
+            fail(self, "replay_buffer_config['type'] must be an episode replay buffer (sequences are replayed)")
+        check_env(self)
 
     @property
     @override(AlgorithmConfig)
@@ -303,6 +296,13 @@ class SOCConfig(AlgorithmConfig):
         )
 
 
+SAMPLE_TAG = "soc_sample"
+
+
+def _sample_with_metrics(env_runner) -> tuple[list, dict]:
+    return env_runner.sample(), env_runner.get_metrics()
+
+
 class SOC(Algorithm):
     """SOC's training loop: sample, store episodes, replay sequences at a fixed replay ratio."""
 
@@ -322,13 +322,7 @@ class SOC(Algorithm):
     @override(Algorithm)
     def training_step(self) -> None:
         with self.metrics.log_time((TIMERS, ENV_RUNNER_SAMPLING_TIMER)):
-            episodes, env_runner_results = synchronous_parallel_sample(
-                worker_set=self.env_runner_group,
-                concat=True,
-                sample_timeout_s=self.config.sample_timeout_s,
-                _uses_new_env_runners=True,
-                _return_metrics=True,
-            )
+            episodes, env_runner_results = self._sample_episodes()
         self.metrics.aggregate(env_runner_results, key=ENV_RUNNER_RESULTS)
         with self.metrics.log_time((TIMERS, REPLAY_BUFFER_ADD_DATA_TIMER)):
             self.local_replay_buffer.add(episodes)
@@ -357,7 +351,8 @@ class SOC(Algorithm):
                     timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: sampled_lifetime},
                 )
             self.metrics.aggregate(learner_results, key=LEARNER_RESULTS)
-            self._transitions_trained += sum(len(s) for s in sequences)
+        # The replay ratio counts whole batches (sequences x length), padding included.
+        self._transitions_trained += num_updates * batch_size
 
         self.metrics.log_value(NUM_TRANSITIONS_TRAINED_LIFETIME, self._transitions_trained, window=1)
         self.metrics.log_value(REPLAY_RATIO, self._transitions_trained / max(sampled_lifetime, 1), window=1)
@@ -366,6 +361,34 @@ class SOC(Algorithm):
                 self.env_runner_group.sync_weights(
                     from_worker_or_learner_group=self.learner_group, inference_only=True
                 )
+
+    def _sample_episodes(self) -> tuple[list, list]:
+        """One fragment per EnvRunner, and the EnvRunners' metrics.
+
+        Remote EnvRunners are asked for their next fragment as soon as this one
+        arrives, so they sample (in their own process, on another core) while this
+        process trains; their policy is then one sync behind, which replay
+        learning tolerates.
+        """
+        group = self.env_runner_group
+        if group.num_remote_env_runners() == 0:
+            return synchronous_parallel_sample(
+                worker_set=group,
+                concat=True,
+                sample_timeout_s=self.config.sample_timeout_s,
+                _uses_new_env_runners=True,
+                _return_metrics=True,
+            )
+        if group.num_in_flight_async_reqs(SAMPLE_TAG) == 0:
+            group.foreach_env_runner_async(_sample_with_metrics, tag=SAMPLE_TAG)
+        ready = []
+        while not ready:
+            ready = group.fetch_ready_async_reqs(tags=SAMPLE_TAG, timeout_seconds=self.config.sample_timeout_s)
+        group.foreach_env_runner_async(
+            _sample_with_metrics, tag=SAMPLE_TAG, remote_worker_ids=[actor_id for actor_id, _ in ready]
+        )
+        episodes = [episode for _, (fragment, _) in ready for episode in fragment]
+        return episodes, [metrics for _, (_, metrics) in ready]
 
     def _log_option_statistics(self, episodes: list) -> None:
         """Option usage, mean option duration and termination rate over this iteration's samples."""

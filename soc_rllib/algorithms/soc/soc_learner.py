@@ -18,6 +18,7 @@ from ray.rllib.utils.annotations import override
 
 from soc_rllib.algorithms.soc import losses
 from soc_rllib.algorithms.soc.sequence_batch import LOSS_MASK, OPTIONS
+from soc_rllib.algorithms.threads import use_learner_threads
 from soc_rllib.algorithms.soc.soc_rl_module import BETA_NEXT, CRITIC_HIDDEN, POLICY_OUT, TARGET_CRITIC_HIDDEN
 
 INTER_Q_LOSS = "inter_q_loss"
@@ -38,6 +39,7 @@ class SOCTorchLearner(TorchLearner):
 
     @override(TorchLearner)
     def build(self) -> None:
+        use_learner_threads(self.config)
         super().build()
         self.module.foreach_module(
             lambda _, module: module.make_target_networks() if isinstance(module, TargetNetworkAPI) else None
@@ -51,7 +53,7 @@ class SOCTorchLearner(TorchLearner):
             self.register_optimizer(
                 module_id=module_id,
                 optimizer_name=component,
-                optimizer=torch.optim.Adam(params, eps=1e-7),
+                optimizer=torch.optim.Adam(params, eps=1e-7, foreach=True),
                 params=params,
                 lr_or_lr_schedule=config.component_lr(component),
             )
