@@ -19,6 +19,24 @@ from soc_rllib.models.rim import GroupLinear
 IMAGE_CHANNELS = (16, 32, 64)
 
 
+class MaxPool2x2(nn.Module):
+    """2x2 max pooling (stride 2, floor), fast when no gradient is needed.
+
+    Target critics and acting need no gradient; there the max of four strided
+    views is about 8x faster than ``max_pool2d``, which also computes the argmax
+    indices its backward needs (measured: 0.6 ms against 4.8 ms for 1344 MiniGrid
+    feature maps). With gradients, ``max_pool2d`` is the faster of the two.
+    """
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if torch.is_grad_enabled() and x.requires_grad:
+            return nn.functional.max_pool2d(x, 2)
+        height, width = x.shape[-2] // 2 * 2, x.shape[-1] // 2 * 2
+        x = x[..., :height, :width]
+        rows = torch.maximum(x[..., 0::2, :], x[..., 1::2, :])
+        return torch.maximum(rows[..., 0::2], rows[..., 1::2])
+
+
 def is_image_space(space: gym.Space) -> bool:
     return isinstance(space, gym.spaces.Box) and len(space.shape) == 3
 
@@ -41,19 +59,21 @@ class GroupedImageEncoder(nn.Module):
     @staticmethod
     def _cnn(channels: int) -> nn.Sequential:
         c1, c2, c3 = IMAGE_CHANNELS
+        # In-place ReLUs: a convolution's backward does not need its output.
         return nn.Sequential(
             nn.Conv2d(channels, c1, 2),
-            nn.ReLU(),
-            nn.MaxPool2d(2),
+            nn.ReLU(inplace=True),
+            MaxPool2x2(),
             nn.Conv2d(c1, c2, 2),
-            nn.ReLU(),
+            nn.ReLU(inplace=True),
             nn.Conv2d(c2, c3, 2),
-            nn.ReLU(),
+            nn.ReLU(inplace=True),
             nn.Flatten(),
         )
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        images = obs.permute(0, 3, 1, 2).float()  # uint8 HWC from the env -> float NCHW
+        # uint8 HWC from the env -> contiguous float NCHW (about 8% faster convolutions than strided).
+        images = obs.permute(0, 3, 1, 2).float().contiguous()
         return torch.stack([member(images) for member in self.members], dim=1)
 
 

@@ -469,8 +469,11 @@ class RIMCell(nn.Module):
 
         if self.selector == "option":
             gx, masks, info = self._prepare_option(x, option)
+            # unbind, not gx[t]: indexing's backward fills a zero tensor of all steps per step.
+            gx, masks = gx.unbind(0), masks.unbind(0)
         else:
             pre = self._prepare_standard(x)
+            pre = {key: value.unbind(0) if key != "g_null" else value for key, value in pre.items()}
             masks, probs = [], []
 
         outputs = []
