@@ -2,7 +2,8 @@
 
 Every off-policy row trains at the same replay ratio (trained transitions per
 sampled env step) on SOC's default batch of sequences; the on-policy A2C rows
-train on every sampled step once. Each algorithm runs with its own default
+train on every sampled step once, PPO-LSTM (RLlib's PPO with its defaults) on
+every step for its number of epochs. Each algorithm runs with its own default
 EnvRunner setup unless ``--env-runners`` overrides it. Each row builds its algorithm, warms up
 past the first learning step, then times ``--iterations`` training iterations.
 Writes ``benchmarks/results/throughput.md``.
@@ -21,7 +22,7 @@ import ray
 import torch
 from ray.rllib.algorithms.dqn import DQNConfig
 
-from soc_rllib import A2CConfig, OCConfig, SOCConfig
+from soc_rllib import A2CConfig, OCConfig, PPOLSTMConfig, SOCConfig
 from soc_rllib.algorithms.connectors import FloatObservationsMixin
 
 ENV = "MiniGrid-DoorKey-6x6-v0"
@@ -104,7 +105,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--replay-ratio", type=float, default=32.0)
     parser.add_argument("--iterations", type=int, default=3)
-    parser.add_argument("--rows", default="SOC,OC,DQN-LSTM,A2C,A2C-RIM")
+    parser.add_argument("--rows", default="SOC,OC,DQN-LSTM,A2C,A2C-RIM,PPO-LSTM")
     parser.add_argument("--env-runners", type=int, default=None, help="override num_env_runners of every row")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "throughput.md")
     args = parser.parse_args()
@@ -117,6 +118,7 @@ def main() -> None:
         "DQN-LSTM": lambda: dqn_lstm(args.replay_ratio),
         "A2C": lambda: a2c("lstm"),
         "A2C-RIM": lambda: a2c("rim"),
+        "PPO-LSTM": lambda: PPOLSTMConfig().environment(ENV),
     }
     results = {}
     for name in args.rows.split(","):
@@ -131,7 +133,7 @@ def main() -> None:
         f"env step, batches of {BATCH // SEQUENCE_LENGTH} sequences x {SEQUENCE_LENGTH} steps, {WARMUP_STEPS} warm-up "
         "steps; "
         f"{args.iterations} timed iterations of about {STEPS_PER_ITERATION} env steps. A2C rows are on-policy "
-        "(each step trained once).",
+        "(each step trained once); PPO-LSTM is RLlib's PPO with its own defaults.",
         "",
         f"EnvRunners: {'each algorithm' + chr(39) + 's default' if args.env_runners is None else args.env_runners}.",
         "",
@@ -140,6 +142,11 @@ def main() -> None:
     ]
     for name, r in results.items():
         lines.append(f"| {name} | {r['steps_per_s']:.0f} | {r['replay_ratio']:.1f} | {r['seconds']:.1f} |")
+    lines += [
+        "",
+        "The replay ratio of RLlib's built-in rows is RLlib's own trained-steps counter over sampled steps; "
+        "PPO's counts every epoch and the padded steps of its LSTM sequences.",
+    ]
     if "SOC" in results and "DQN-LSTM" in results:
         ratio = results["SOC"]["steps_per_s"] / results["DQN-LSTM"]["steps_per_s"]
         lines += ["", f"SOC / DQN-LSTM throughput ratio at equal replay ratio: {ratio:.2f}"]

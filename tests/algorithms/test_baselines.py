@@ -1,0 +1,66 @@
+"""The SAC and PPO baseline rows: recurrent SAC through SOC's code path, RLlib's PPO with an LSTM."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from ray.rllib.core import DEFAULT_MODULE_ID
+
+from soc_rllib import PPOLSTMConfig, SACRecurrent, SACRecurrentConfig
+from soc_rllib.algorithms.presets import PRESETS
+
+
+def test_recurrent_sac_is_soc_with_one_option_and_no_state_abstraction():
+    config = SACRecurrentConfig.from_preset("minigrid-doorkey")
+    config.validate()
+    assert config.algo_class is SACRecurrent
+    assert (config.num_options, config.state_abstraction) == (1, False)
+    assert (config.lr, config.alpha) == (PRESETS["minigrid-doorkey"]["lr"], PRESETS["minigrid-doorkey"]["alpha"])
+    with pytest.raises(ValueError, match="num_options=1 and state_abstraction=False"):
+        SACRecurrentConfig().environment("MiniGrid-Empty-5x5-v0").training(num_options=3).validate()
+
+
+def test_recurrent_sac_trains_and_its_termination_never_matters(ray_session):
+    config = (
+        SACRecurrentConfig()
+        .environment("MiniGrid-Empty-5x5-v0")
+        .env_runners(num_env_runners=0, num_envs_per_env_runner=2, rollout_fragment_length=20)
+        .training(num_steps_sampled_before_learning_starts=100, train_batch_size_per_learner=80, sequence_length=10,
+                  burn_in_length=2, replay_ratio=4.0)
+        .reporting(min_sample_timesteps_per_iteration=200)
+        .debugging(seed=0)
+    )
+    algo = config.build_algo()
+    try:
+        learner = algo.train()["learners"][DEFAULT_MODULE_ID]
+        for key in ("inter_q_loss", "intra_q_loss", "policy_loss"):
+            assert np.isfinite(learner[key]), key
+        # One option: Q_psi(s', omega) - V(s') is zero, so the termination loss is exactly zero.
+        assert learner["termination_loss"] == 0.0
+    finally:
+        algo.stop()
+
+
+def test_ppo_lstm_preset_takes_the_domain_env_lr_and_gamma():
+    config = PPOLSTMConfig.from_preset("minigrid-empty")
+    assert config.env == PRESETS["minigrid-empty"]["env"]
+    assert (config.lr, config.gamma) == (PRESETS["minigrid-empty"]["lr"], 0.95)
+    assert config.model_config["use_lstm"] is True
+
+
+@pytest.mark.parametrize("env", ["MiniGrid-DoorKey-6x6-v0", "SparseReacher-v0"])
+def test_ppo_lstm_trains_on_the_thesis_envs(ray_session, env):
+    config = (
+        PPOLSTMConfig()
+        .environment(env)
+        .env_runners(num_env_runners=1, num_envs_per_env_runner=2)
+        .training(train_batch_size_per_learner=200, minibatch_size=100, num_epochs=1)
+        .debugging(seed=0)
+    )
+    algo = config.build_algo()
+    try:
+        result = algo.train()
+        assert np.isfinite(result["learners"][DEFAULT_MODULE_ID]["total_loss"])
+        assert result["env_runners"]["num_env_steps_sampled_lifetime"] >= 200
+    finally:
+        algo.stop()
