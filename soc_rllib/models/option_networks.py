@@ -88,16 +88,18 @@ class OptionPolicy(nn.Module):
         """``[N, *obs_shape]`` -> ``[N, F]``."""
         return self.encoder(obs)[:, 0]
 
-    def termination_input(self, features: torch.Tensor) -> torch.Tensor:
-        """What beta reads, per option, with no gradient into the policy.
+    def termination_input(self, features: torch.Tensor, options: torch.Tensor) -> torch.Tensor:
+        """What beta reads for ``options [*]`` (-1: none yet), with no gradient into the policy.
 
-        SOC: the option's factored state (top-k scores times W^V x), ``[*, O, K*V]``.
-        OC: the full encoded state, ``[*, F]`` (shared by all options).
+        SOC: the option's factored state (top-k scores times W^V x), ``[*, K*V]``.
+        OC: the full encoded state, ``[*, F]``.
         """
         with torch.no_grad():
-            if self.state_abstraction:
-                return self.core.factored_state_all_options(features)
-            return features.detach()
+            if not self.state_abstraction:
+                return features.detach()
+            all_options = self.core.factored_state_all_options(features)  # [*, O, K*V]
+            index = options.clamp(min=0).long()[..., None, None].expand(*options.shape, 1, all_options.shape[-1])
+            return all_options.gather(-2, index).squeeze(-2)
 
     def unroll(
         self, features: torch.Tensor, options: torch.Tensor, state: dict[str, torch.Tensor]
@@ -129,15 +131,34 @@ class OptionPolicy(nn.Module):
 
 
 class TerminationNetwork(nn.Module):
-    """beta(s, omega) for every option: a small MLP per option, sigmoid output ``[*, O]``."""
+    """beta(s, omega) for every option: an LSTM over what beta reads, a sigmoid head per option.
 
-    def __init__(self, input_size: int, num_options: int, shared_input: bool) -> None:
+    At step t beta reads the input for the option in use before t (SOC: that
+    option's factored state; OC: the full encoded state) and judges whether that
+    option ends in s_t. Recurrent like the thesis's other networks; its state
+    lives in the module state with the others. Output ``[N, T, O]``.
+    """
+
+    def __init__(self, input_size: int, num_options: int, hidden_size: int = TERMINATION_HIDDEN) -> None:
         super().__init__()
-        self.shared_input = shared_input
-        self.hidden = GroupLinear(num_options, input_size, TERMINATION_HIDDEN)
-        self.out = GroupLinear(num_options, TERMINATION_HIDDEN, 1)
+        self.hidden_size = hidden_size
+        self.lstm = GroupLSTMCell(1, input_size, hidden_size)
+        self.heads = GroupLinear(num_options, hidden_size, 1)
 
-    def forward(self, inputs: torch.Tensor) -> torch.Tensor:
-        """``inputs``: ``[*, F]`` shared by all options, or ``[*, O, F]`` one per option."""
-        hidden = self.hidden.forward_shared(inputs) if self.shared_input else self.hidden(inputs)
-        return torch.sigmoid(self.out(torch.relu(hidden))).squeeze(-1)
+    def initial_state(self) -> dict[str, torch.Tensor]:
+        h, c = self.lstm.initial_state(1)
+        return {"h": h[0], "c": c[0]}
+
+    def unroll(
+        self, inputs: torch.Tensor, state: dict[str, torch.Tensor]
+    ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """``inputs [N, T, F]`` from ``state`` (``[N, 1, H]`` each) -> beta ``[N, T, O]`` and the final state."""
+        n, t, _ = inputs.shape
+        gates = self.lstm.input_gates(inputs.reshape(1, n * t, -1)).view(1, n, t, -1).unbind(dim=2)
+        h, c = state["h"].transpose(0, 1), state["c"].transpose(0, 1)  # [1, N, H]
+        hidden = []
+        for gates_t in gates:
+            h, c = self.lstm.step(gates_t, h, c)
+            hidden.append(h[0])
+        logits = self.heads.forward_shared(torch.stack(hidden, dim=1))  # [N, T, O, 1]
+        return torch.sigmoid(logits).squeeze(-1), {"h": h.transpose(0, 1), "c": c.transpose(0, 1)}

@@ -115,7 +115,8 @@ def test_option_table_value_projection_and_heads_learn(trained_soc):
     algo, before, _ = trained_soc
     after = algo.get_module().state_dict()
     for name in ("policy.core.option_table", "policy.core.value_proj.weight", "policy.heads.weight",
-                 "termination.out.weight", "critics.inter_head.weight", "critics.intra_head.weight"):
+                 "termination.heads.weight", "termination.lstm.weight_ih", "critics.inter_head.weight",
+                 "critics.intra_head.weight"):
         assert not torch.equal(before[name], after[name]), f"{name} did not change"
 
 

@@ -60,8 +60,8 @@ def test_acting_shapes_and_state_round_trip(config_cls):
 def _set_termination(module, logit: float) -> None:
     """Make beta ~= sigmoid(logit) for every option and state."""
     with torch.no_grad():
-        module.termination.out.weight.zero_()
-        module.termination.out.bias.fill_(logit)
+        module.termination.heads.weight.zero_()
+        module.termination.heads.bias.fill_(logit)
 
 
 def test_option_persists_while_beta_does_not_fire_and_switches_when_it_does():
@@ -178,3 +178,44 @@ def test_sequence_batcher_starts_a_mid_episode_chunk_from_the_stored_state_with_
     assert torch.allclose(batch[Columns.STATE_IN]["critic_h"][0], torch.as_tensor(initial["critic_h"] + 30))
     assert batch[LOSS_MASK].tolist() == [[False, False, True, True, False]]
     np.testing.assert_array_equal(batch[Columns.OBS][0, :5].numpy(), np.stack(full.get_observations(slice(3, 8))))
+
+
+@pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])
+def test_beta_is_recurrent_and_starts_from_zeros(config_cls):
+    module = build_module(config_cls)
+    obs = np.stack([make_env(MINIGRID).reset(seed=i)[0] for i in range(3)])
+    state = batched_initial_state(module, 3)
+    assert not state["beta_h"].any() and not state["beta_c"].any()
+    out_1, state = act(module, obs, state)
+    out_2, state_2 = act(module, obs, state)
+    assert state["beta_h"].abs().sum() > 0, "beta's LSTM state moves after a step"
+    assert not torch.equal(state["beta_h"], state_2["beta_h"]), "and keeps moving on the same observation"
+
+
+def test_training_beta_reads_the_previous_option_and_matches_acting():
+    """beta(s_{t+1}, omega_t) from the training unroll equals what acting computed step by step."""
+    module = build_module(option_epsilon=1.0)
+    module.make_target_networks()
+    n, steps = 2, 4
+    env = make_env(MINIGRID)
+    obs_seq = np.stack([np.stack([env.reset(seed=10 * i + t)[0] for t in range(steps + 1)]) for i in range(n)])
+    state = batched_initial_state(module, n)
+    initial = {k: v.clone() for k, v in state.items()}
+    options, betas = [], []
+    for t in range(steps + 1):
+        batch = {Columns.OBS: torch.as_tensor(obs_seq[:, t]).unsqueeze(1), Columns.STATE_IN: state}
+        with torch.no_grad():
+            out = module.forward_exploration(batch)
+        state = out[Columns.STATE_OUT]
+        if t > 0:  # beta of the option in use at t-1, judged in s_t
+            betas.append(out["beta"][:, 0])
+        options.append(out[OPTION][:, 0])
+    train_batch = {
+        Columns.OBS: torch.as_tensor(obs_seq),
+        Columns.STATE_IN: initial,
+        OPTIONS: torch.stack(options[:steps], dim=1),
+    }
+    with torch.no_grad():
+        fwd = module.forward_train(train_batch)
+    beta_next = fwd["beta_next"].gather(-1, train_batch[OPTIONS].unsqueeze(-1)).squeeze(-1)
+    assert torch.allclose(beta_next, torch.stack(betas, dim=1), atol=1e-6)

@@ -48,7 +48,7 @@ class A2CConfig(AlgorithmConfig):
 
         config = A2CConfig.from_preset("minigrid-doorkey").training(core="rim")
         algo = config.build_algo()
-        print(algo.train()["env_runners"]["episode_return_mean"])
+        print(algo.train()["env_runners"].get("episode_return_mean"))
     """
 
     def __init__(self, algo_class: type | None = None) -> None:

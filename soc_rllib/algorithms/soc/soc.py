@@ -61,7 +61,7 @@ class SOCConfig(AlgorithmConfig):
 
         config = SOCConfig.from_preset("minigrid-doorkey").training(num_options=4)
         algo = config.build_algo()
-        print(algo.train()["env_runners"]["episode_return_mean"])
+        print(algo.train()["env_runners"].get("episode_return_mean"))
     """
 
     def __init__(self, algo_class: type | None = None) -> None:

@@ -74,21 +74,21 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
             value_size=cfg["value_size"],
             sharing=tuple(cfg.get("sharing", ())),
         )
-        self.termination = TerminationNetwork(
-            self.policy.termination_input_size, self.num_options, shared_input=not cfg["state_abstraction"]
-        )
+        self.termination = TerminationNetwork(self.policy.termination_input_size, self.num_options)
 
     # ------------------------------------------------------------------ state
 
     @override(TorchRLModule)
     def get_initial_state(self) -> dict[str, torch.Tensor]:
-        critic, policy = self.critics.initial_state(), self.policy.initial_state()
+        critic, policy, beta = self.critics.initial_state(), self.policy.initial_state(), self.termination.initial_state()
         return {
             OPTION: torch.tensor(NO_OPTION, dtype=torch.int64),
             "critic_h": critic["h"],
             "critic_c": critic["c"],
             "policy_h": policy["h"],
             "policy_c": policy["c"],
+            "beta_h": beta["h"],
+            "beta_c": beta["c"],
         }
 
     # ------------------------------------------------------------------ acting
@@ -107,9 +107,12 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
         hidden, critic_state = self.critics.unroll(obs, {"h": state["critic_h"], "c": state["critic_c"]})
         q_psi = self.critics.inter_q(hidden[:, :, 0]).min(dim=0).values  # [N, O]
         features = self.policy.encode(obs[:, 0])
-        beta = self.termination(self.policy.termination_input(features))  # [N, O]
-
         previous = state[OPTION].long()
+        beta, beta_state = self.termination.unroll(
+            self.policy.termination_input(features, previous).unsqueeze(1),
+            {"h": state["beta_h"], "c": state["beta_c"]},
+        )
+        beta = beta[:, 0]  # [N, O]: beta(s_t, .) after the previous option
         has_option = previous >= 0
         beta_previous = beta.gather(-1, previous.clamp(min=0).unsqueeze(-1)).squeeze(-1)
         ends = torch.bernoulli(beta_previous).bool() if explore else beta_previous > 0.5
@@ -133,6 +136,8 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
                 "critic_c": critic_state["c"],
                 "policy_h": policy_state["h"],
                 "policy_c": policy_state["c"],
+                "beta_h": beta_state["h"],
+                "beta_c": beta_state["c"],
             },
         }
 
@@ -187,7 +192,12 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
         policy_out, _ = self.policy.unroll(
             features[:, :-1], batch[OPTIONS], {"h": state["policy_h"], "c": state["policy_c"]}
         )
-        beta_next = self.termination(self.policy.termination_input(features[:, 1:]))
+        # beta at step j reads the option in use before j: the stored one, then omega_0..omega_{T-1}.
+        previous_options = torch.cat([state[OPTION].long().unsqueeze(1), batch[OPTIONS].long()], dim=1)
+        beta, _ = self.termination.unroll(
+            self.policy.termination_input(features, previous_options), {"h": state["beta_h"], "c": state["beta_c"]}
+        )
+        beta_next = beta[:, 1:]  # [N, T, O]: beta(s_{t+1}, .) after omega_t
         return {
             CRITIC_HIDDEN: critic_hidden,
             TARGET_CRITIC_HIDDEN: target_hidden,
