@@ -206,10 +206,6 @@ class SOCConfig(AlgorithmConfig):
             self.replay_buffer_config = {**self.replay_buffer_config, **replay_buffer_config}
         return self
 
-    @property
-    def num_sequences_per_batch(self) -> int:
-        return max(1, self.train_batch_size_per_learner // self.sequence_length)
-
     def component_lr(self, component: str) -> float:
         """Learning rate of ``component`` ("actor", "critic" or "termination")."""
         specific = getattr(self, f"{component}_lr")
