@@ -7,7 +7,7 @@ TORCH ?= torch==2.13.0
 PYTEST_ARGS ?=
 STAMP := $(VENV)/.installed
 
-.PHONY: install test
+.PHONY: install smoke test
 
 install: $(STAMP)
 
@@ -16,6 +16,11 @@ $(STAMP): pyproject.toml
 	$(VENV)/bin/python -m pip install --quiet $(TORCH)
 	$(VENV)/bin/python -m pip install --quiet -e ".[test]"
 	touch $@
+
+# The two-core smoke experiment; each run gets its own experiment directory under results/.
+SMOKE_NAME ?= smoke-$(shell date +%Y%m%d-%H%M%S)
+smoke: $(STAMP)
+	$(VENV)/bin/soc-rllib tune tune_configs/smoke.yaml --storage results --name $(SMOKE_NAME)
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest $(PYTEST_ARGS)

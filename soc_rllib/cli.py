@@ -18,12 +18,91 @@ def _list_envs(args: argparse.Namespace) -> int:
     return 0
 
 
+def _analyze(args: argparse.Namespace) -> int:
+    """Option analysis of an SOC/OC checkpoint (thesis Fig. 5-5): figures and a JSON file in --out."""
+    from soc_rllib.analysis import analyze
+
+    try:
+        result = analyze(
+            args.checkpoint, args.env, episodes=args.episodes, out=args.out, seed=args.seed, explore=args.explore
+        )
+    except (FileNotFoundError, ValueError) as error:
+        print(f"soc-rllib analyze: error: {error}", file=sys.stderr)
+        return 2
+    stats = result["statistics"]
+    usage = ", ".join(f"{u:.2f}" for u in stats["usage"])
+    print(
+        f"{result['algorithm']} checkpoint, {stats['num_episodes']} episodes, {stats['num_steps']} steps on {args.env}"
+    )
+    print(
+        f"option usage [{usage}], mean duration {stats['mean_duration_steps']:.2f} steps, "
+        f"termination rate {stats['termination_rate']:.3f} per step"
+    )
+    for path in [*result["figures"].values(), result["json"]]:
+        print(path)
+    return 0
+
+
+def _tune(args: argparse.Namespace) -> int:
+    """Runs (or, with --dry-run, plans) an experiment file; errors in the file stop it before Ray starts."""
+    from soc_rllib.experiments import SpecError, load_spec, plan, run_experiment
+
+    try:
+        if args.dry_run:
+            print(plan(load_spec(args.file, smoke=args.smoke)))
+            return 0
+        summary = run_experiment(args.file, smoke=args.smoke, storage=args.storage, resume=args.resume, name=args.name)
+    except SpecError as error:
+        print(f"soc-rllib tune: error: {error}", file=sys.stderr)
+        return 2
+    print(summary.report.markdown)
+    print(f"experiment: {summary.experiment_dir}")
+    if summary.num_errors:
+        print(f"soc-rllib tune: {summary.num_errors} trial(s) failed; see the trial logs", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    """Rebuilds the report of a finished or partial experiment directory."""
+    from soc_rllib.experiments import build_report
+
+    try:
+        report = build_report(args.experiment_dir)
+    except (FileNotFoundError, ValueError) as error:
+        print(f"soc-rllib report: error: {error}", file=sys.stderr)
+        return 2
+    print(report.markdown)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="soc-rllib", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
     envs = commands.add_parser("envs", help="list the registered environment names and their spaces")
     envs.add_argument("--all", action="store_true", help="every MiniGrid id too, not only the thesis domains")
     envs.set_defaults(handler=_list_envs)
+    analyze = commands.add_parser(
+        "analyze", help="option analysis of an SOC/OC checkpoint: trajectories, mechanisms, correlation, statistics"
+    )
+    analyze.add_argument("checkpoint", help="an SOC/OC Algorithm checkpoint (algo.save_to_path) or its RLModule")
+    analyze.add_argument("--env", required=True, help="environment name (see `soc-rllib envs`)")
+    analyze.add_argument("--episodes", type=int, default=5, help="episodes to run (default 5)")
+    analyze.add_argument("--out", default="option_analysis", help="output directory (default ./option_analysis)")
+    analyze.add_argument("--seed", type=int, default=0, help="env seed of the first episode (default 0)")
+    analyze.add_argument("--explore", action="store_true", help="act as in training (sampled), not greedily")
+    analyze.set_defaults(handler=_analyze)
+    tune = commands.add_parser("tune", help="run an experiment file (tune_configs/*.yaml) with Ray Tune, then report")
+    tune.add_argument("file", help="the experiment's YAML file (schema: tune_configs/README.md)")
+    tune.add_argument("--smoke", action="store_true", help="a few-minute version: the file's smoke: section")
+    tune.add_argument("--storage", default="results", help="where experiments are written (default ./results)")
+    tune.add_argument("--name", help="experiment name (default: the file's name key)")
+    tune.add_argument("--resume", action="store_true", help="continue an interrupted experiment of this name")
+    tune.add_argument("--dry-run", action="store_true", help="check the file, print trials and env-step budget")
+    tune.set_defaults(handler=_tune)
+    report = commands.add_parser("report", help="rebuild the V/AUC report and curves of an experiment directory")
+    report.add_argument("experiment_dir", help="the experiment directory (STORAGE/NAME)")
+    report.set_defaults(handler=_report)
     return parser
 
 

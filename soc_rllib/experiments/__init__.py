@@ -1,0 +1,17 @@
+"""Experiment runner: YAML specs to Ray Tune, metrics (V, AUC) and reports."""
+
+from soc_rllib.experiments.report import build_report
+from soc_rllib.experiments.runner import RunSummary, plan, run_experiment
+from soc_rllib.experiments.spec import ExperimentSpec, SpecError, Trial, load_spec, parse_spec
+
+__all__ = [
+    "ExperimentSpec",
+    "RunSummary",
+    "SpecError",
+    "Trial",
+    "build_report",
+    "load_spec",
+    "parse_spec",
+    "plan",
+    "run_experiment",
+]

@@ -1,0 +1,299 @@
+"""Runs an experiment file with Ray Tune: one trial per grid point, checkpointed, resumable.
+
+Each trial is the function trainable ``train_trial``: it builds the trial's
+RLlib algorithm, trains it to the env-step budget, evaluates every
+``eval_interval_env_steps`` and reports one result per evaluation (``env_steps``,
+``eval_return``, ...) to Tune, with a checkpoint every
+``checkpoint_every_evaluations`` reports. A restarted trial (Tune's failure
+retries or ``--resume``) continues from its last checkpoint, env-step counter
+included.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from soc_rllib.experiments.report import SPEC_FILE, build_report
+from soc_rllib.experiments.spec import (
+    ExperimentSpec,
+    SpecError,
+    Trial,
+    build_algorithm_config,
+    load_spec,
+    trial_key_of,
+)
+
+RUNNER_STATE_FILE = "runner_state.json"
+DEFAULT_STORAGE = "results"
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What a finished (or interrupted) run left: where, how many trials errored, the report."""
+
+    experiment_dir: Path
+    num_errors: int
+    report: Any
+
+
+def plan(spec: ExperimentSpec) -> str:
+    """The dry-run summary: trials, env-step budget and the grid's labels."""
+    algorithms = list(dict.fromkeys(trial.algorithm for trial in spec.trials))
+    environments = list(dict.fromkeys(trial.environment for trial in spec.trials))
+    seeds = spec.seeds
+    lines = [
+        f"{spec.source}: experiment {spec.name!r}",
+        f"  trials: {spec.num_trials} ({len(algorithms)} algorithms x {len(environments)} environments"
+        f" x {len(seeds)} seeds" + (f" x {spec.search.num_samples} samples" if spec.search else "") + ")",
+        f"  env steps: {spec.budget_env_steps:,} per trial, {spec.total_env_steps:,} in total",
+        f"  evaluation: every {spec.eval_interval_env_steps:,} env steps, {spec.eval_episodes} episodes",
+        f"  algorithms: {', '.join(algorithms)}",
+        f"  environments: {', '.join(environments)}",
+    ]
+    return "\n".join(lines)
+
+
+def run_experiment(
+    path: str | Path,
+    *,
+    smoke: bool = False,
+    storage: str | Path = DEFAULT_STORAGE,
+    resume: bool = False,
+    name: str | None = None,
+    verbose: int = 1,
+) -> RunSummary:
+    """Checks the file, then runs (or resumes) it with Tune and writes the report.
+
+    Ray is started only after the whole file has been validated; if Ray is
+    already initialised (a test, or a ``ray job submit`` driver) that instance is used.
+    """
+    spec = load_spec(path, smoke=smoke)
+    if name is not None:
+        spec = spec.with_name(name)
+    storage = Path(storage).expanduser().resolve()
+    experiment_dir = storage / spec.name
+    if resume and not (experiment_dir / "tuner.pkl").exists():
+        raise SpecError(f"{spec.source}: nothing to resume at {experiment_dir} (no Tune experiment state there)")
+    if not resume and experiment_dir.exists():
+        raise SpecError(
+            f"{spec.source}: {experiment_dir} already exists; pass --resume to continue it, "
+            "or --name (or --storage) to start another experiment"
+        )
+
+    if resume:
+        _check_unchanged(spec, experiment_dir)
+
+    import ray
+    from ray import tune
+
+    if not ray.is_initialized():
+        ray.init()
+    trainable = _trainable(spec)
+    if resume:
+        tuner = tune.Tuner.restore(str(experiment_dir), trainable, resume_unfinished=True, resume_errored=True)
+    else:
+        experiment_dir.mkdir(parents=True)
+        write_spec(spec, experiment_dir)
+        tuner = _new_tuner(spec, trainable, storage, verbose)
+    results = tuner.fit()
+
+    return RunSummary(
+        experiment_dir=experiment_dir, num_errors=len(results.errors), report=build_report(experiment_dir)
+    )
+
+
+def _check_unchanged(spec: ExperimentSpec, experiment_dir: Path) -> None:
+    """A resumed experiment must plan the same trials it started with."""
+    stored = json.loads((experiment_dir / SPEC_FILE).read_text())
+    planned = {trial["trial_key"]: trial for trial in stored["trials"]}
+    current = {trial.trial_key: trial.to_dict() for trial in spec.trials}
+    if planned != current or stored["budget_env_steps"] != spec.budget_env_steps:
+        changed = sorted(set(planned) ^ set(current)) or sorted(k for k in current if planned.get(k) != current[k])
+        raise SpecError(
+            f"{spec.source}: the file no longer plans the trials of {experiment_dir} "
+            f"(first difference: {changed[0] if changed else 'budget_env_steps'}); resume with the file it started from"
+        )
+
+
+def _trainable(spec: ExperimentSpec):
+    """``train_trial`` with the spec's trials bound by key, and per-trial resources."""
+    from functools import partial
+
+    from ray import tune
+
+    trials = {trial.trial_key: trial.to_dict() for trial in spec.trials}
+    return tune.with_resources(
+        tune.with_parameters(train_trial, trials=trials), resources=partial(trial_resources, trials=trials)
+    )
+
+
+def write_spec(spec: ExperimentSpec, experiment_dir: Path) -> None:
+    """The planned trials, so that a report can name the ones that never ran."""
+    document = {
+        "name": spec.name,
+        "source": spec.source,
+        "budget_env_steps": spec.budget_env_steps,
+        "auc_versus": spec.auc_versus,
+        "trials": [trial.to_dict() for trial in spec.trials],
+    }
+    (experiment_dir / SPEC_FILE).write_text(json.dumps(document, indent=1))
+
+
+def _new_tuner(spec: ExperimentSpec, trainable, storage: Path, verbose: int):
+    from ray import tune
+
+    run_settings = {
+        "budget_env_steps": spec.budget_env_steps,
+        "eval_interval_env_steps": spec.eval_interval_env_steps,
+        "eval_episodes": spec.eval_episodes,
+        "resources": spec.resources,
+        "checkpoint_every_evaluations": spec.checkpoint_every_evaluations,
+        "grid_keys": list(spec.grid),
+    }
+    # One grid_search per axis: Tune expands the product and shows each axis as a column.
+    param_space = {
+        "algorithm": tune.grid_search(list(spec.algorithm_labels)),
+        "environment": tune.grid_search(list(spec.environment_labels)),
+        **{key: tune.grid_search(values) for key, values in spec.grid.items()},
+        "seed": tune.grid_search(list(spec.seeds)),
+        "run": run_settings,
+    }
+    scheduler = None
+    if spec.search:
+        param_space["search"] = {key: _distribution(dist) for key, dist in spec.search.space.items()}
+        if spec.search.scheduler == "asha":
+            from ray.tune.schedulers import ASHAScheduler
+
+            scheduler = ASHAScheduler(
+                time_attr="env_steps",
+                metric="eval_return",
+                mode="max",
+                max_t=spec.budget_env_steps,
+                grace_period=spec.search.grace_period_env_steps or spec.eval_interval_env_steps,
+                reduction_factor=spec.search.reduction_factor,
+            )
+    return tune.Tuner(
+        trainable,
+        param_space=param_space,
+        tune_config=tune.TuneConfig(
+            num_samples=spec.search.num_samples if spec.search else 1,
+            scheduler=scheduler,
+            max_concurrent_trials=spec.max_concurrent_trials,
+            trial_dirname_creator=_trial_dirname,
+        ),
+        run_config=tune.RunConfig(
+            name=spec.name,
+            storage_path=str(storage),
+            failure_config=tune.FailureConfig(max_failures=spec.max_failures),
+            checkpoint_config=tune.CheckpointConfig(num_to_keep=spec.checkpoints_to_keep),
+            verbose=verbose,
+        ),
+    )
+
+
+def _distribution(dist: dict[str, Any]):
+    from ray import tune
+
+    ((kind, args),) = dist.items()
+    if kind == "choice":
+        return tune.choice(args)
+    if kind == "randint":  # both bounds inclusive in our files; Tune excludes the upper one
+        return tune.randint(args[0], args[1] + 1)
+    return getattr(tune, kind)(*args)
+
+
+def _trial_dirname(trial) -> str:
+    config = trial.config
+    slug = re.sub(r"[^A-Za-z0-9.=-]+", "_", f"{config['algorithm']}_{config['environment']}_seed{config['seed']}")
+    return f"{slug[:80]}_{trial.trial_id}"
+
+
+def _trial_config(config: dict[str, Any], trials: dict[str, dict[str, Any]]):
+    """The trial a Tune config points at (its grid axes name it) and the trial's RLlib config."""
+    run = config["run"]
+    trial = Trial.from_dict(trials[trial_key_of(config)])
+    algo_config = build_algorithm_config(
+        trial, resources=run["resources"], eval_episodes=run["eval_episodes"], sampled=config.get("search")
+    )
+    return trial, run, algo_config
+
+
+def trial_resources(config: dict[str, Any], trials: dict[str, dict[str, Any]]):
+    """The trial's placement group: the algorithm's own request (driver, EnvRunners)."""
+    _, _, algo_config = _trial_config(config, trials)
+    return algo_config.algo_class.default_resource_request(algo_config)
+
+
+def train_trial(config: dict[str, Any], trials: dict[str, dict[str, Any]]) -> None:
+    """Tune function trainable: train one trial to its budget, one report per evaluation."""
+    import ray
+    from ray import tune
+    from ray.rllib.utils.metrics import ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME
+
+    import soc_rllib  # noqa: F401  (registers the env names in this worker)
+
+    trial, run, algo_config = _trial_config(config, trials)
+    budget, interval = run["budget_env_steps"], run["eval_interval_env_steps"]
+    algo = algo_config.build_algo()
+    evaluations = 0
+    checkpoint = tune.get_checkpoint()
+    if checkpoint is not None:
+        with checkpoint.as_directory() as directory:
+            algo.restore_from_path(directory)
+            evaluations = json.loads((Path(directory) / RUNNER_STATE_FILE).read_text())["evaluations"]
+    node_id = ray.get_runtime_context().get_node_id()
+    env_steps = int(algo.metrics.peek((ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME), default=0))
+    try:
+        while env_steps < budget:
+            next_evaluation = min(budget, (env_steps // interval + 1) * interval)
+            while env_steps < next_evaluation:
+                result = algo.train()
+                env_steps = int(result[ENV_RUNNER_RESULTS][NUM_ENV_STEPS_SAMPLED_LIFETIME])
+            evaluation = algo.evaluate()
+            evaluations += 1
+            metrics = {
+                "env_steps": env_steps,
+                "eval_return": _finite(evaluation[ENV_RUNNER_RESULTS].get("episode_return_mean")),
+                "train_return": _finite(result[ENV_RUNNER_RESULTS].get("episode_return_mean")),
+                "evaluations": evaluations,
+                "node_id": node_id,
+                "pid": os.getpid(),
+                "trial_key": trial.trial_key,
+            }
+            metrics.update(_option_metrics(result))
+            if evaluations % run["checkpoint_every_evaluations"] == 0 or env_steps >= budget:
+                _report_with_checkpoint(algo, metrics, evaluations)
+            else:
+                tune.report(metrics)
+    finally:
+        algo.stop()
+
+
+def _report_with_checkpoint(algo, metrics: dict[str, Any], evaluations: int) -> None:
+    from ray import tune
+
+    directory = Path(tempfile.mkdtemp(prefix="soc_rllib_checkpoint_"))
+    try:
+        algo.save_to_path(directory)
+        (directory / RUNNER_STATE_FILE).write_text(json.dumps({"evaluations": evaluations}))
+        tune.report(metrics, checkpoint=tune.Checkpoint.from_directory(str(directory)))
+    finally:
+        shutil.rmtree(directory, ignore_errors=True)
+
+
+def _option_metrics(result: dict[str, Any]) -> dict[str, float]:
+    """SOC/OC's option statistics of the last iteration, flat for Tune's result table."""
+    options = result.get("options", {})
+    return {f"options/{key}": float(value) for key, value in options.items() if isinstance(value, (int, float))}
+
+
+def _finite(value: Any) -> float:
+    return float(value) if value is not None and math.isfinite(float(value)) else math.nan

@@ -1,0 +1,165 @@
+"""Experiment files: every kind of bad input fails before Ray starts, naming the key; the thesis files pass."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import pytest
+
+from soc_rllib.experiments import SpecError, load_spec, parse_spec
+from soc_rllib.experiments.spec import build_algorithm_config
+
+TUNE_CONFIGS = Path(__file__).parents[2] / "tune_configs"
+THESIS_FILES = sorted(TUNE_CONFIGS.glob("*.yaml"))
+
+VALID = {
+    "name": "tiny",
+    "algorithms": ["SOC", {"name": "OC", "label": "OC-small", "training": {"num_options": 2}}],
+    "environments": ["MiniGrid-Empty-5x5-v0", {"name": "MovingBandits-v0", "env_config": {"num_goals": 5}}],
+    "seeds": [0, 1],
+    "budget_env_steps": 2000,
+    "evaluation": {"interval_env_steps": 500, "episodes": 3},
+}
+
+
+def with_changes(**changes):
+    document = copy.deepcopy(VALID)
+    document.update(changes)
+    return document
+
+
+def test_a_valid_file_expands_into_the_product_of_its_axes():
+    spec = parse_spec(with_changes(grid={"top_k": [2, 3]}))
+    assert spec.num_trials == 2 * 2 * 2 * 2
+    assert spec.total_env_steps == 16 * 2000
+    labels = {(trial.algorithm, trial.environment) for trial in spec.trials}
+    assert ("OC-small top_k=2", "MovingBandits-v0 num_goals=5") in labels
+    trial = next(t for t in spec.trials if t.algorithm == "OC-small top_k=3" and t.seed == 1)
+    assert trial.training == {"num_options": 2, "top_k": 3}
+    assert trial.hyperparameters == {"top_k": 3}
+    assert len({trial.trial_key for trial in spec.trials}) == spec.num_trials
+
+
+def test_trial_configs_carry_the_overrides_seed_and_evaluation():
+    spec = parse_spec(with_changes(training={"lr": 0.002}, resources={"num_env_runners": 0}))
+    trial = next(t for t in spec.trials if t.algorithm == "OC-small" and t.env == "MovingBandits-v0")
+    config = build_algorithm_config(trial, resources=spec.resources, eval_episodes=spec.eval_episodes)
+    assert (config.num_options, config.lr, config.seed, config.num_env_runners) == (2, 0.002, trial.seed, 0)
+    assert config.env_config == {"num_goals": 5}
+    assert config.evaluation_duration == 3 and config.evaluation_duration_unit == "episodes"
+    assert not config.state_abstraction
+
+
+def test_a_preset_sets_the_domain_hyperparameters():
+    document = with_changes(environments=[{"name": "MiniGrid-DoorKey-6x6-v0", "preset": "reacher"}])
+    trial = parse_spec(document).trials[0]
+    config = build_algorithm_config(trial, resources={}, eval_episodes=1)
+    assert (config.env, config.num_mechanisms, config.top_k, config.value_size) == ("MiniGrid-DoorKey-6x6-v0", 6, 4, 64)
+
+
+@pytest.mark.parametrize(
+    "changes, expected",
+    [
+        ({"algorithms": ["SOC", "DQN"]}, ["algorithms[1].name", "'DQN'", "A2C-RIM"]),
+        ({"environments": ["MiniGrid-Nowhere-v0"]}, ["environments[0]", "MiniGrid-Nowhere-v0"]),
+        ({"budget": 10}, ["unknown key 'budget'", "budget_env_steps"]),
+        ({"evaluation": {"every": 5}}, ["evaluation", "'every'", "interval_env_steps"]),
+        ({"budget_env_steps": "lots"}, ["budget_env_steps", "integer"]),
+        ({"seeds": []}, ["seeds", "non-empty list"]),
+        ({"seeds": [0, 0]}, ["seeds", "twice"]),
+        ({"grid": {"top_k": []}}, ["grid.top_k", "non-empty list"]),
+        ({"grid": {"num_opts": [2]}}, ["grid.num_opts", "num_options"]),
+        ({"training": {"top_k": 9}}, ["top_k", "num_mechanisms=4"]),
+        ({"algorithms": [{"name": "SOC", "training": {"sharing": ["Nope"]}}]}, ["sharing", "'Nope'", "JointP"]),
+        ({"algorithms": [{"name": "A2C", "training": {"num_options": 2}}]}, ["algorithms[0].training.num_options"]),
+        ({"environments": [{"name": "MovingBandits-v0", "env_config": {"goals": 2}}]}, ["environments[0]", "goals"]),
+        ({"environments": [{"name": "MovingBandits-v0", "preset": "bandits"}]}, ["preset", "'bandits'", "reacher"]),
+        ({"algorithms": "SOC"}, ["algorithms", "non-empty list"]),
+        ({"algorithms": ["SOC", "SOC"]}, ["algorithms", "'SOC' appears twice"]),
+        ({"name": "my experiment"}, ["name", "directory-safe"]),
+        ({"search": {"space": {"lr": {"normal": [0, 1]}}}}, ["search.space.lr", "loguniform"]),
+        ({"search": {"space": {"lr": {"uniform": [0.1, 0.01]}}}}, ["search.space.lr.uniform", "low < high"]),
+        ({"search": {"space": {"top_k": {"choice": [2, 5]}}}}, ["search values {'top_k': 5}", "top_k"]),
+        ({"search": {"space": {"lr": {"uniform": [0.1, 0.2]}}, "scheduler": {"type": "pbt"}}}, ["scheduler.type"]),
+        ({"report": {"auc_versus": "num_rooms"}}, ["report.auc_versus", "num_rooms"]),
+        ({"resources": {"num_gpus": 1}}, ["resources", "'num_gpus'"]),
+    ],
+)
+def test_bad_input_names_the_key_and_what_is_allowed(changes, expected):
+    with pytest.raises(SpecError) as error:
+        parse_spec(with_changes(**changes), source="bad.yaml")
+    message = str(error.value)
+    assert message.startswith("bad.yaml: ")
+    for part in expected:
+        assert part in message
+
+
+def test_a_missing_required_key_is_named():
+    document = with_changes()
+    del document["seeds"]
+    with pytest.raises(SpecError, match="missing required key 'seeds'"):
+        parse_spec(document)
+
+
+def test_malformed_yaml_and_missing_files_name_the_file(tmp_path):
+    path = tmp_path / "broken.yaml"
+    path.write_text("name: x\nalgorithms: [SOC\n")
+    with pytest.raises(SpecError, match="broken.yaml: not valid YAML"):
+        load_spec(path)
+    with pytest.raises(SpecError, match="no such experiment file"):
+        load_spec(tmp_path / "absent.yaml")
+    path.write_text("- just\n- a list\n")
+    with pytest.raises(SpecError, match="the file: must be a mapping"):
+        load_spec(path)
+
+
+def test_smoke_keeps_one_seed_and_shrinks_the_budget():
+    spec = parse_spec(with_changes(seeds=10, budget_env_steps=10**6), smoke=True)
+    assert {trial.seed for trial in spec.trials} == {0}
+    assert spec.budget_env_steps < 10**6
+    own = parse_spec(with_changes(smoke={"budget_env_steps": 777, "seeds": [3]}), smoke=True)
+    assert own.budget_env_steps == 777 and {trial.seed for trial in own.trials} == {3}
+
+
+EXPECTED_TRIALS = {
+    "smoke.yaml": 2 * 1 * 2,
+    "minigrid_table.yaml": 6 * 3 * 10,
+    "moving_bandits.yaml": 2 * 3 * 10,
+    "reacher.yaml": 2 * 1 * 10,
+    "ablation_sharing.yaml": 7 * 1 * 10,
+    "search_options_im_topk.yaml": 3 * 2 * 3 * 3,
+}
+
+
+def test_every_thesis_file_is_listed_here():
+    assert sorted(path.name for path in THESIS_FILES) == sorted(EXPECTED_TRIALS)
+
+
+@pytest.mark.parametrize("path", THESIS_FILES, ids=lambda path: path.name)
+def test_every_thesis_file_passes_validation(path):
+    spec = load_spec(path)
+    assert spec.num_trials == EXPECTED_TRIALS[path.name]
+    assert load_spec(path, smoke=True).num_trials <= spec.num_trials
+
+
+def test_dry_run_prints_trials_and_budget(capsys):
+    from soc_rllib.cli import main
+
+    assert main(["tune", str(TUNE_CONFIGS / "minigrid_table.yaml"), "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert "trials: 180 (6 algorithms x 3 environments x 10 seeds)" in out
+    assert "90,000,000 in total" in out
+
+
+def test_the_cli_reports_a_bad_file_without_starting_ray(tmp_path, capsys):
+    import ray
+
+    from soc_rllib.cli import main
+
+    path = tmp_path / "bad.yaml"
+    path.write_text("name: bad\nalgorithms: [SOC]\nenvironments: [Nowhere-v0]\nseeds: 1\nbudget_env_steps: 10\n")
+    was_running = ray.is_initialized()
+    assert main(["tune", str(path)]) == 2
+    assert "environments[0]" in capsys.readouterr().err
+    assert ray.is_initialized() == was_running
