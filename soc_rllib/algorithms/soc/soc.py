@@ -391,6 +391,7 @@ class SOC(Algorithm):
         if self._option_counts_iteration != self.iteration:  # a new train() call: restart the tally
             self._option_counts_iteration = self.iteration
             self._option_counts = {"steps": 0, "starts": 0, "fired": 0, "per_option": np.zeros(self.config.num_options)}
+            self._option_counts["starts_per_option"] = np.zeros(self.config.num_options)
         sampled = [e for e in episodes if len(e)]
         if not sampled:
             return
@@ -401,11 +402,16 @@ class SOC(Algorithm):
         counts = self._option_counts
         options = column("option")
         counts["per_option"] += np.bincount(options, minlength=self.config.num_options)
-        counts["starts"] += int(column("option_switched").sum())
+        switched = column("option_switched").astype(bool)
+        counts["starts"] += int(switched.sum())
+        counts["starts_per_option"] += np.bincount(options[switched], minlength=self.config.num_options)
         counts["fired"] += int(column("beta_fired").sum())
         counts["steps"] += len(options)
         steps = counts["steps"]
         for option, count in enumerate(counts["per_option"]):
             self.metrics.log_value((OPTION_STATS, f"usage_option_{option}"), count / steps, window=1)
+            # Steps per call of this option (soc_rllib.analysis.statistics defines a call); 0: not used.
+            starts = counts["starts_per_option"][option]
+            self.metrics.log_value((OPTION_STATS, f"mean_duration_option_{option}"), count / max(starts, 1), window=1)
         self.metrics.log_value((OPTION_STATS, "mean_duration_steps"), steps / max(counts["starts"], 1), window=1)
         self.metrics.log_value((OPTION_STATS, "termination_rate"), counts["fired"] / steps, window=1)
