@@ -1,0 +1,110 @@
+#!/usr/bin/env bash
+# A two-node Ray cluster on this machine, on the loopback interface: a head node and a
+# worker node with one CPU each, dashboard (job server) on http://127.0.0.1:8265.
+#
+#   cluster/local.sh up       start both nodes (fails if this cluster is already up)
+#   cluster/local.sh status   the nodes and resources (ray status)
+#   cluster/local.sh down     stop both nodes: only this cluster's processes, never another Ray on the machine
+#
+# Each node has its own temp dir: on one machine, a shared one lets the worker's runtime-env
+# agent delete the job's working directory under the driver.
+# Every process of the cluster runs in one session (setsid) whose id is kept in
+# $SOC_RLLIB_CLUSTER_DIR/session, so that `down` stops exactly those processes.
+# Settings: SOC_RLLIB_CLUSTER_DIR (default /tmp/soc_rllib_cluster), SOC_RLLIB_GCS_PORT (6380),
+# SOC_RLLIB_DASHBOARD_PORT (8265), SOC_RLLIB_AGENT_PORT (52401, and the next one),
+# SOC_RLLIB_CLIENT_PORT (6381); RAY (the ray executable; default: the repository's .venv).
+set -euo pipefail
+
+REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+STATE_DIR="${SOC_RLLIB_CLUSTER_DIR:-/tmp/soc_rllib_cluster}"
+GCS_PORT="${SOC_RLLIB_GCS_PORT:-6380}"
+DASHBOARD_PORT="${SOC_RLLIB_DASHBOARD_PORT:-8265}"
+# Ray's fixed default ports (agent 52365, client 10001) would collide with any other Ray
+# on the machine, and the two nodes' agents with each other: give each its own.
+AGENT_PORT="${SOC_RLLIB_AGENT_PORT:-52401}"  # head's; the worker's is the next one
+CLIENT_PORT="${SOC_RLLIB_CLIENT_PORT:-6381}"  # below Ray's worker port range
+RAY="${RAY:-$REPO/.venv/bin/ray}"
+[ -x "$RAY" ] || RAY="$(command -v ray)"
+SESSION_FILE="$STATE_DIR/session"
+# Job entrypoints (soc-rllib) resolve on the PATH the nodes were started with.
+export PATH="$(dirname "$RAY"):$PATH"
+
+session_alive() {
+    [ -f "$SESSION_FILE" ] && [ -n "$(session_pids)" ]
+}
+
+session_pids() {
+    # Zombies (state Z) have exited already; they only wait to be reaped.
+    ps -e -o pid=,sid=,stat= | awk -v sid="$(cat "$SESSION_FILE")" '$2 == sid && $3 !~ /^Z/ { print $1 }'
+}
+
+up() {
+    if session_alive; then
+        echo "local cluster already up (session $(cat "$SESSION_FILE")); run: $0 down" >&2
+        exit 1
+    fi
+    mkdir -p "$STATE_DIR"
+    # setsid: the nodes and everything they spawn share a new session, whatever this shell is.
+    setsid bash -c '
+        set -e
+        echo $$ > "$0"
+        "$1" start --head --node-ip-address=127.0.0.1 --port="$2" --num-cpus=1 \
+            --include-dashboard=true --dashboard-host=127.0.0.1 --dashboard-port="$3" \
+            --dashboard-agent-listen-port="$5" --ray-client-server-port="$6" \
+            --temp-dir="$4/ray" --disable-usage-stats > "$4/head.log" 2>&1
+        "$1" start --address="127.0.0.1:$2" --node-ip-address=127.0.0.1 --num-cpus=1 \
+            --dashboard-agent-listen-port="$(($5 + 1))" --temp-dir="$4/ray-worker" \
+            --disable-usage-stats > "$4/worker.log" 2>&1
+    ' "$SESSION_FILE" "$RAY" "$GCS_PORT" "$DASHBOARD_PORT" "$STATE_DIR" "$AGENT_PORT" "$CLIENT_PORT" < /dev/null || {
+        echo "failed to start the local cluster; logs in $STATE_DIR/head.log and worker.log" >&2
+        down
+        exit 1
+    }
+    # The job server answers before the head's agent can run jobs: wait for a trivial job.
+    for attempt in $(seq 1 30); do
+        if "$RAY" job submit --address="http://127.0.0.1:$DASHBOARD_PORT" -- true > /dev/null 2>&1; then
+            break
+        fi
+        if [ "$attempt" = 30 ]; then
+            echo "the job server at http://127.0.0.1:$DASHBOARD_PORT does not accept jobs; see $STATE_DIR" >&2
+            down
+            exit 1
+        fi
+        sleep 2
+    done
+    echo "local cluster up: GCS 127.0.0.1:$GCS_PORT, jobs at http://127.0.0.1:$DASHBOARD_PORT (session $(cat "$SESSION_FILE"))"
+}
+
+status() {
+    if ! session_alive; then
+        echo "local cluster down"
+        exit 3
+    fi
+    "$RAY" status --address="127.0.0.1:$GCS_PORT"
+}
+
+down() {
+    if ! session_alive; then
+        rm -f "$SESSION_FILE"
+        echo "local cluster down"
+        return 0
+    fi
+    pkill -TERM -s "$(cat "$SESSION_FILE")" || true
+    for _ in $(seq 1 50); do
+        [ -z "$(session_pids)" ] && break
+        sleep 0.2
+    done
+    pkill -KILL -s "$(cat "$SESSION_FILE")" 2>/dev/null || true
+    rm -f "$SESSION_FILE"
+    echo "local cluster down"
+}
+
+case "${1:-}" in
+    up) up ;;
+    down) down ;;
+    status) status ;;
+    *)
+        echo "usage: $0 up|down|status" >&2
+        exit 2
+        ;;
+esac
