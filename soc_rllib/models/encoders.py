@@ -52,7 +52,10 @@ class GroupedImageEncoder(nn.Module):
     def __init__(self, observation_space: gym.spaces.Box, members: int = 1) -> None:
         super().__init__()
         height, width, channels = observation_space.shape
-        self.members = nn.ModuleList(self._cnn(channels) for _ in range(members))
+        # Channels-last weights and inputs: the env's HWC images need no transpose, and
+        # oneDNN's convolutions are faster in that layout (measured on one thread, 1344
+        # MiniGrid images: 11.1 ms forward+backward per CNN against 16.4 ms in NCHW).
+        self.members = nn.ModuleList(self._cnn(channels) for _ in range(members)).to(memory_format=torch.channels_last)
         with torch.no_grad():
             self.output_size = self.members[0](torch.zeros(1, channels, height, width)).shape[-1]
 
@@ -72,8 +75,8 @@ class GroupedImageEncoder(nn.Module):
         )
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        # uint8 HWC from the env -> contiguous float NCHW (about 8% faster convolutions than strided).
-        images = obs.permute(0, 3, 1, 2).float().contiguous()
+        # uint8 HWC from the env -> float NCHW in channels-last layout (the same memory order).
+        images = obs.permute(0, 3, 1, 2).float().contiguous(memory_format=torch.channels_last)
         return torch.stack([member(images) for member in self.members], dim=1)
 
 
@@ -98,6 +101,5 @@ def make_encoder(observation_space: gym.Space, hidden_size: int, members: int = 
     if isinstance(observation_space, gym.spaces.Box) and len(observation_space.shape) == 1:
         return GroupedVectorEncoder(observation_space, hidden_size, members)
     raise ValueError(
-        f"observation space {observation_space} is not supported: use an image Box (H, W, C) "
-        "or a flat vector Box (n,)"
+        f"observation space {observation_space} is not supported: use an image Box (H, W, C) or a flat vector Box (n,)"
     )
