@@ -132,7 +132,7 @@ def main() -> None:
         f"Ray local mode with 2 CPUs. Off-policy rows: replay ratio {args.replay_ratio} trained transitions per "
         f"env step, batches of {BATCH // SEQUENCE_LENGTH} sequences x {SEQUENCE_LENGTH} steps, {WARMUP_STEPS} warm-up "
         "steps; "
-        f"{args.iterations} timed iterations of about {STEPS_PER_ITERATION} env steps. A2C rows are on-policy "
+        f"{args.iterations} timed iterations of at least {STEPS_PER_ITERATION} env steps. A2C rows are on-policy "
         "(each step trained once); PPO-LSTM is RLlib's PPO with its own defaults.",
         "",
         f"EnvRunners: {'each algorithm' + chr(39) + 's default' if args.env_runners is None else args.env_runners}.",

@@ -573,6 +573,15 @@ def _pyplot():
     return plt
 
 
+def _finish(fig, ax, path: Path, legend: bool) -> None:
+    """The common end of every report figure: grid, legend of the bands, saved PNG."""
+    ax.grid(True, alpha=0.3)
+    if legend:
+        ax.legend(loc="best", fontsize="small", title="mean ± std over seeds", title_fontsize="small")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
 def plot_curves(
     environment: str, groups: Sequence[GroupSummary], algorithms: Sequence[str], budget: float, path: Path
 ) -> Path:
@@ -612,11 +621,7 @@ def plot_curves(
         ax.set_xlabel("env steps")
         ax.set_ylabel("evaluation return")
         ax.set_title(environment)
-        ax.grid(True, alpha=0.3)
-        if drawn:
-            ax.legend(loc="best", fontsize="small", title="mean ± std over seeds", title_fontsize="small")
-        fig.tight_layout()
-        fig.savefig(path, dpi=120)
+        _finish(fig, ax, path, legend=bool(drawn))
     finally:
         plt.close(fig)
     return path
@@ -686,11 +691,7 @@ def plot_auc_versus(
         ax.set_xlabel(key)
         ax.set_ylabel("normalised AUC (mean evaluation return)")
         ax.set_title(f"{experiment.name}: normalised AUC vs {key}")
-        ax.grid(True, alpha=0.3)
-        if drawn:
-            ax.legend(loc="best", fontsize="small", title="mean ± std over seeds", title_fontsize="small")
-        fig.tight_layout()
-        fig.savefig(path, dpi=120)
+        _finish(fig, ax, path, legend=bool(drawn))
     finally:
         plt.close(fig)
     return path

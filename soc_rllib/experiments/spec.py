@@ -340,15 +340,18 @@ def _search_corners(search: Search | None) -> list[dict[str, Any]]:
     return [{key: option} for key, options in values.items() for option in options]
 
 
+def _entries(source: str, key: str, entries: Any, allowed: tuple[str, ...]):
+    """(where, mapping) per entry of a list whose items are NAME or a mapping with a name."""
+    for index, entry in enumerate(_non_empty_list(source, key, entries)):
+        where = f"{key}[{index}]"
+        entry = _mapping(source, where, {"name": entry} if isinstance(entry, str) else entry)
+        _check_keys(source, where, entry, allowed, required=("name",))
+        yield where, entry
+
+
 def _algorithms(source: str, entries: Any) -> list[dict[str, Any]]:
-    entries = _non_empty_list(source, "algorithms", entries)
     parsed = []
-    for index, entry in enumerate(entries):
-        where = f"algorithms[{index}]"
-        if isinstance(entry, str):
-            entry = {"name": entry}
-        entry = _mapping(source, where, entry)
-        _check_keys(source, where, entry, ("name", "label", "training"), required=("name",))
+    for where, entry in _entries(source, "algorithms", entries, ("name", "label", "training")):
         name = entry["name"]
         if name not in ALGORITHMS:
             raise SpecError(f"{source}: {where}.name: unknown algorithm {name!r}; allowed: {', '.join(ALGORITHMS)}")
@@ -360,14 +363,8 @@ def _algorithms(source: str, entries: Any) -> list[dict[str, Any]]:
 
 
 def _environments(source: str, entries: Any) -> list[dict[str, Any]]:
-    entries = _non_empty_list(source, "environments", entries)
     parsed = []
-    for index, entry in enumerate(entries):
-        where = f"environments[{index}]"
-        if isinstance(entry, str):
-            entry = {"name": entry}
-        entry = _mapping(source, where, entry)
-        _check_keys(source, where, entry, ("name", "label", "preset", "env_config"), required=("name",))
+    for where, entry in _entries(source, "environments", entries, ("name", "label", "preset", "env_config")):
         name = entry["name"]
         try:
             check_env_name(name)
