@@ -55,7 +55,10 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "envs.md")
     args = parser.parse_args()
 
-    rows = ["| env | env_config | steps/s (1 core) | random success rate | random mean return | mean length |", "|---|---|---|---|---|---|"]
+    rows = [
+        "| env | env_config | steps/s (1 core) | random success rate | random mean return | mean length |",
+        "|---|---|---|---|---|---|",
+    ]
     for name, env_config in CASES:
         s = random_policy_stats(name, env_config, args.episodes)
         rows.append(

@@ -72,10 +72,12 @@ def main() -> None:
     lines = [
         f"# Replay memory: SOC on {ENV}",
         "",
-        f"Buffer holds {buffer.get_num_timesteps():,} steps (capacity {args.steps:,}); each step keeps the uint8 "
-        "7x7x3 image, the action, reward, the option, beta flags and the module state (option, both critic "
-        f"LSTM trunks, the RIM mechanisms). Filled in {time.perf_counter() - start:.0f} s from "
-        f"{args.seed_steps:,} real steps.",
+        (
+            f"Buffer holds {buffer.get_num_timesteps():,} steps (capacity {args.steps:,}); each step keeps the uint8 "
+            "7x7x3 image, the action, reward, the option, beta flags and the module state (option, both critic "
+            f"LSTM trunks, the RIM mechanisms). Filled in {time.perf_counter() - start:.0f} s from "
+            f"{args.seed_steps:,} real steps."
+        ),
         "",
         "| moment | resident memory (GiB) |",
         "|---|---|",

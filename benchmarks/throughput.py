@@ -37,8 +37,10 @@ class FloatObsDQNConfig(FloatObservationsMixin, DQNConfig):
 
 
 def soc_like(config_cls, replay_ratio: float):
-    return config_cls().environment(ENV).training(
-        replay_ratio=replay_ratio, num_steps_sampled_before_learning_starts=WARMUP_STEPS
+    return (
+        config_cls()
+        .environment(ENV)
+        .training(replay_ratio=replay_ratio, num_steps_sampled_before_learning_starts=WARMUP_STEPS)
     )
 
 
@@ -128,12 +130,14 @@ def main() -> None:
     lines = [
         f"# Training throughput on {ENV}",
         "",
-        f"Machine: {platform.processor() or platform.machine()}, 2 cores, torch {torch.__version__}, one torch thread, "
-        f"Ray local mode with 2 CPUs. Off-policy rows: replay ratio {args.replay_ratio} trained transitions per "
-        f"env step, batches of {BATCH // SEQUENCE_LENGTH} sequences x {SEQUENCE_LENGTH} steps, {WARMUP_STEPS} warm-up "
-        "steps; "
-        f"{args.iterations} timed iterations of at least {STEPS_PER_ITERATION} env steps. A2C rows are on-policy "
-        "(each step trained once); PPO-LSTM is RLlib's PPO with its own defaults.",
+        (
+            f"Machine: {platform.processor() or platform.machine()}, 2 cores, torch {torch.__version__}, one torch thread, "
+            f"Ray local mode with 2 CPUs. Off-policy rows: replay ratio {args.replay_ratio} trained transitions per "
+            f"env step, batches of {BATCH // SEQUENCE_LENGTH} sequences x {SEQUENCE_LENGTH} steps, {WARMUP_STEPS} warm-up "
+            "steps; "
+            f"{args.iterations} timed iterations of at least {STEPS_PER_ITERATION} env steps. A2C rows are on-policy "
+            "(each step trained once); PPO-LSTM is RLlib's PPO with its own defaults."
+        ),
         "",
         f"EnvRunners: {'each algorithm' + chr(39) + 's default' if args.env_runners is None else args.env_runners}.",
         "",
@@ -144,8 +148,10 @@ def main() -> None:
         lines.append(f"| {name} | {r['steps_per_s']:.0f} | {r['replay_ratio']:.1f} | {r['seconds']:.1f} |")
     lines += [
         "",
-        "The replay ratio of RLlib's built-in rows is RLlib's own trained-steps counter over sampled steps; "
-        "PPO's counts every epoch and the padded steps of its LSTM sequences.",
+        (
+            "The replay ratio of RLlib's built-in rows is RLlib's own trained-steps counter over sampled steps; "
+            "PPO's counts every epoch and the padded steps of its LSTM sequences."
+        ),
     ]
     if "SOC" in results and "DQN-LSTM" in results:
         ratio = results["SOC"]["steps_per_s"] / results["DQN-LSTM"]["steps_per_s"]

@@ -15,12 +15,12 @@ from soc_rllib.algorithms.soc import SOC, SOCConfig
 __version__ = "0.1.0"
 __all__ = [
     "A2C",
-    "A2CConfig",
     "OC",
+    "SOC",
+    "A2CConfig",
     "OCConfig",
     "PPOLSTMConfig",
     "SACRecurrent",
     "SACRecurrentConfig",
-    "SOC",
     "SOCConfig",
 ]

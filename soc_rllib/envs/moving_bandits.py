@@ -9,7 +9,7 @@ ignoring the spurious goals: this is the state abstraction the domain tests.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -42,7 +42,7 @@ class MovingBanditsEnv(gym.Env):
     0 otherwise; ``truncated`` after ``max_steps`` steps.
     """
 
-    metadata = {"render_modes": []}
+    metadata: ClassVar[dict] = {"render_modes": []}
 
     def __init__(
         self,

@@ -27,7 +27,9 @@ class SparseReacherEnv(ReacherEnv):
 
     def __init__(self, tolerance: float = DEFAULT_TOLERANCE, **reacher_kwargs) -> None:
         if not tolerance > 0:
-            raise ValueError(f"tolerance must be > 0 (thesis text 0.003, default {DEFAULT_TOLERANCE}), got {tolerance!r}")
+            raise ValueError(
+                f"tolerance must be > 0 (thesis text 0.003, default {DEFAULT_TOLERANCE}), got {tolerance!r}"
+            )
         self.tolerance = float(tolerance)
         super().__init__(**reacher_kwargs)
         base = self.observation_space

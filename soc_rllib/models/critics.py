@@ -51,9 +51,7 @@ class RecurrentCriticEnsemble(nn.Module):
         zeros = self.lstm.bias.new_zeros(NUM_TWINS, self.hidden_size)
         return {"h": zeros, "c": zeros.clone()}
 
-    def unroll(
-        self, obs: torch.Tensor, state: dict[str, torch.Tensor]
-    ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    def unroll(self, obs: torch.Tensor, state: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """Run both trunks over ``obs [N, T, ...]`` from ``state`` (``[N, twins, H]`` each).
 
         Returns the hidden states ``[twins, N, T, H]`` and the final state.
@@ -80,9 +78,7 @@ class RecurrentCriticEnsemble(nn.Module):
         q = self._group_major(self.intra_head, hidden)
         return q.unflatten(-1, (self.num_options, self.num_actions))
 
-    def intra_q_continuous(
-        self, hidden: torch.Tensor, actions: torch.Tensor, frozen: bool = False
-    ) -> torch.Tensor:
+    def intra_q_continuous(self, hidden: torch.Tensor, actions: torch.Tensor, frozen: bool = False) -> torch.Tensor:
         """Q_phi1, Q_phi2 (s, omega, a) for every option: ``[2, *B, |Omega|]``.
 
         ``frozen=True`` evaluates with detached weights and trunk, so a policy loss

@@ -40,12 +40,12 @@ import torch
 from torch import nn
 
 __all__ = [
+    "SELECTORS",
+    "GroupLSTMCell",
     "GroupLinear",
     "IndexedGroupLinear",
-    "GroupLSTMCell",
     "RIMCell",
     "RIMState",
-    "SELECTORS",
 ]
 
 RIMState = tuple[torch.Tensor, torch.Tensor]
@@ -145,9 +145,7 @@ class IndexedGroupLinear(nn.Module):
     (long, in ``[0, num_sets)``) -> ``[B, G, out]``.
     """
 
-    def __init__(
-        self, num_sets: int, num_groups: int, in_features: int, out_features: int, bias: bool = True
-    ) -> None:
+    def __init__(self, num_sets: int, num_groups: int, in_features: int, out_features: int, bias: bool = True) -> None:
         super().__init__()
         _check_positive("num_sets", num_sets)
         _check_positive("num_groups", num_groups)
@@ -303,9 +301,7 @@ class RIMCell(nn.Module):
         hidden_size = _check_positive("hidden_size", hidden_size)
         num_mechanisms = _check_positive("num_mechanisms", num_mechanisms)
         if isinstance(top_k, bool) or not isinstance(top_k, Integral) or not 1 <= top_k <= num_mechanisms:
-            raise ValueError(
-                f"top_k must be an integer between 1 and num_mechanisms ({num_mechanisms}), got {top_k!r}"
-            )
+            raise ValueError(f"top_k must be an integer between 1 and num_mechanisms ({num_mechanisms}), got {top_k!r}")
         top_k = int(top_k)
         if selector not in SELECTORS:
             raise ValueError(f"selector must be one of {SELECTORS}, got {selector!r}")

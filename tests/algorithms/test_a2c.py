@@ -69,8 +69,14 @@ def test_a2c_loss_sends_no_gradient_into_advantages_or_targets():
     advantages = T([[1.0, 2.0]], requires_grad=True)
     targets = T([[0.5, 0.5]], requires_grad=True)
     out = losses.a2c_loss(
-        T([[-1.0, -1.0]], requires_grad=True), T([[1.0, 1.0]]), T([[0.0, 0.0]], requires_grad=True),
-        advantages, targets, T([[True, True]]), vf_loss_coeff=0.5, entropy_coeff=0.01,
+        T([[-1.0, -1.0]], requires_grad=True),
+        T([[1.0, 1.0]]),
+        T([[0.0, 0.0]], requires_grad=True),
+        advantages,
+        targets,
+        T([[True, True]]),
+        vf_loss_coeff=0.5,
+        entropy_coeff=0.01,
     )
     out.total.backward()
     assert advantages.grad is None and targets.grad is None
@@ -130,14 +136,24 @@ def test_hand_made_episodes_through_the_batcher_bootstrap_only_where_not_termina
         return [np.array([v], dtype=np.float32) for v in values]
 
     terminated = SingleAgentEpisode(
-        observations=obs(0.5, 0.6, 0.8, 9.0), actions=[0, 1, 0], rewards=[0.0, 0.0, 1.0],
+        observations=obs(0.5, 0.6, 0.8, 9.0),
+        actions=[0, 1, 0],
+        rewards=[0.0, 0.0, 1.0],
         extra_model_outputs={Columns.STATE_OUT: [{"h": np.full(2, i + 1.0), "c": np.zeros(2)} for i in range(3)]},
-        terminated=True, observation_space=space, action_space=actions, len_lookback_buffer=0,
+        terminated=True,
+        observation_space=space,
+        action_space=actions,
+        len_lookback_buffer=0,
     )
     truncated_full = SingleAgentEpisode(
-        observations=obs(0.1, 0.1, 0.2, 0.4, 1.0), actions=[1, 1, 0, 1], rewards=[0.0] * 4,
+        observations=obs(0.1, 0.1, 0.2, 0.4, 1.0),
+        actions=[1, 1, 0, 1],
+        rewards=[0.0] * 4,
         extra_model_outputs={Columns.STATE_OUT: [{"h": np.full(2, 10.0 * i + 10), "c": np.zeros(2)} for i in range(4)]},
-        truncated=True, observation_space=space, action_space=actions, len_lookback_buffer=0,
+        truncated=True,
+        observation_space=space,
+        action_space=actions,
+        len_lookback_buffer=0,
     )
     # Steps 2 and 3 of the truncated episode, as an EnvRunner cuts a continuing chunk.
     chunk = truncated_full.slice(slice(2, 4), len_lookback_buffer=1)
@@ -302,9 +318,9 @@ def test_continuing_chunks_start_from_the_state_the_env_runner_stopped_in(traine
     last_state = {e.id_: e.get_extra_model_outputs(Columns.STATE_OUT, indices=-1) for e in first if not e.is_done}
     continuing = [e for e in second if e.id_ in last_state]
     assert continuing, "some episode must run across both samples"
-    batch = A2CRolloutBatcher()(
-        rl_module={DEFAULT_MODULE_ID: algo.get_module()}, batch={}, episodes=continuing
-    )[DEFAULT_MODULE_ID]
+    batch = A2CRolloutBatcher()(rl_module={DEFAULT_MODULE_ID: algo.get_module()}, batch={}, episodes=continuing)[
+        DEFAULT_MODULE_ID
+    ]
     for row, episode in enumerate(continuing):
         assert close(batch[Columns.STATE_IN]["h"][row], last_state[episode.id_]["h"])
 

@@ -25,8 +25,13 @@ def test_recurrent_sac_trains_and_its_termination_never_matters(ray_session):
         SACRecurrentConfig()
         .environment("MiniGrid-Empty-5x5-v0")
         .env_runners(num_env_runners=0, num_envs_per_env_runner=2, rollout_fragment_length=20)
-        .training(num_steps_sampled_before_learning_starts=100, train_batch_size_per_learner=80, sequence_length=10,
-                  burn_in_length=2, replay_ratio=4.0)
+        .training(
+            num_steps_sampled_before_learning_starts=100,
+            train_batch_size_per_learner=80,
+            sequence_length=10,
+            burn_in_length=2,
+            replay_ratio=4.0,
+        )
         .reporting(min_sample_timesteps_per_iteration=200)
         .debugging(seed=0)
     )

@@ -20,13 +20,13 @@ MINIGRID = "MiniGrid-Empty-5x5-v0"
 
 def small_config(config_cls=SOCConfig, env=MINIGRID, **training):
     """A config that trains within seconds: few steps before learning, small batches, local sampling."""
-    defaults = dict(
-        num_steps_sampled_before_learning_starts=100,
-        train_batch_size_per_learner=80,
-        sequence_length=10,
-        burn_in_length=2,
-        replay_ratio=4.0,
-    )
+    defaults = {
+        "num_steps_sampled_before_learning_starts": 100,
+        "train_batch_size_per_learner": 80,
+        "sequence_length": 10,
+        "burn_in_length": 2,
+        "replay_ratio": 4.0,
+    }
     return (
         config_cls()
         .environment(env)
@@ -99,8 +99,16 @@ def trained_soc(ray_session):
 def test_a_training_iteration_reports_losses_q_entropy_beta_and_option_statistics(trained_soc):
     _, _, result = trained_soc
     learner = result["learners"][DEFAULT_MODULE_ID]
-    for key in ("inter_q_loss", "intra_q_loss", "policy_loss", "termination_loss", "mean_inter_q",
-                "mean_intra_q", "policy_entropy", "mean_beta"):
+    for key in (
+        "inter_q_loss",
+        "intra_q_loss",
+        "policy_loss",
+        "termination_loss",
+        "mean_inter_q",
+        "mean_intra_q",
+        "policy_entropy",
+        "mean_beta",
+    ):
         assert np.isfinite(learner[key]), key
     options = result["options"]
     assert sum(options[f"usage_option_{i}"] for i in range(3)) == pytest.approx(1.0)
@@ -114,9 +122,15 @@ def test_a_training_iteration_reports_losses_q_entropy_beta_and_option_statistic
 def test_option_table_value_projection_and_heads_learn(trained_soc):
     algo, before, _ = trained_soc
     after = algo.get_module().state_dict()
-    for name in ("policy.core.option_table", "policy.core.value_proj.weight", "policy.heads.weight",
-                 "termination.heads.weight", "termination.lstm.weight_ih", "critics.inter_head.weight",
-                 "critics.intra_head.weight"):
+    for name in (
+        "policy.core.option_table",
+        "policy.core.value_proj.weight",
+        "policy.heads.weight",
+        "termination.heads.weight",
+        "termination.lstm.weight_ih",
+        "critics.inter_head.weight",
+        "critics.intra_head.weight",
+    ):
         assert not torch.equal(before[name], after[name]), f"{name} did not change"
 
 

@@ -130,8 +130,10 @@ def test_sequence_batcher_pads_masks_and_marks_only_termination():
             observations=obs,
             actions=[act_space.sample() for _ in range(length)],
             rewards=[float(i) for i in range(length)],
-            extra_model_outputs={OPTION: [i % 3 for i in range(length)], Columns.STATE_OUT: [
-                {k: v[i] for k, v in state_outs.items()} for i in range(length)]},
+            extra_model_outputs={
+                OPTION: [i % 3 for i in range(length)],
+                Columns.STATE_OUT: [{k: v[i] for k, v in state_outs.items()} for i in range(length)],
+            },
             terminated=terminated,
             truncated=truncated,
             observation_space=obs_space,
@@ -186,8 +188,8 @@ def test_beta_is_recurrent_and_starts_from_zeros(config_cls):
     obs = np.stack([make_env(MINIGRID).reset(seed=i)[0] for i in range(3)])
     state = batched_initial_state(module, 3)
     assert not state["beta_h"].any() and not state["beta_c"].any()
-    out_1, state = act(module, obs, state)
-    out_2, state_2 = act(module, obs, state)
+    _out_1, state = act(module, obs, state)
+    _out_2, state_2 = act(module, obs, state)
     assert state["beta_h"].abs().sum() > 0, "beta's LSTM state moves after a step"
     assert not torch.equal(state["beta_h"], state_2["beta_h"]), "and keeps moving on the same observation"
 

@@ -25,7 +25,11 @@ ALL_THESIS_ENVS = [*THESIS_MINIGRID, MOVING_BANDITS, SPARSE_REACHER]
 
 # Warnings the checker gives for choices we make on purpose: Reacher's joint
 # velocities are unbounded, and we check the env as RLlib builds it (wrapped).
-EXPECTED_CHECKER_WARNINGS = ("is different from the unwrapped version", "minimum value is -infinity", "maximum value is infinity")
+EXPECTED_CHECKER_WARNINGS = (
+    "is different from the unwrapped version",
+    "minimum value is -infinity",
+    "maximum value is infinity",
+)
 
 
 def _check_env_strictly(env: gym.Env) -> None:

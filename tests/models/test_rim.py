@@ -22,7 +22,7 @@ IN = 10
 
 def make_cell(selector: str = "option", **kwargs) -> RIMCell:
     """A small cell (2 comm heads, small keys) so that the tests stay fast."""
-    defaults = dict(input_size=IN, value_size=8, input_key_size=5, comm_num_heads=2, comm_key_size=3)
+    defaults = {"input_size": IN, "value_size": 8, "input_key_size": 5, "comm_num_heads": 2, "comm_key_size": 3}
     defaults.update(kwargs)
     return RIMCell(selector=selector, **defaults)
 
@@ -244,7 +244,7 @@ def test_option_selector_picks_top_k_of_softmax_wp_and_ignores_state():
         _, _, info = cell(torch.randn(6, IN), random_state(cell, 6), option)
         assert torch.equal(info["active"], expected)
         torch.testing.assert_close(info["scores"], torch.softmax(cell.option_table, -1)[option])
-    scores, mask = cell.mechanism_selection()
+    _scores, mask = cell.mechanism_selection()
     assert torch.equal(mask, expected[:3])
     assert len({tuple(row.tolist()) for row in mask}) == 3  # different options, different sets
 
@@ -315,7 +315,7 @@ def test_mechanism_inactive_for_all_samples_gets_zero_lstm_gradient(selector):
     else:
         cell = _standard_cell_with_hand_set_attention([3.0, 2.0, 1.0, -1.0], top_k=3)
         option, x = None, torch.rand(6, IN) + 0.1
-    out, (h, c), info = cell(x, random_state(cell, 6), option)
+    out, (_h, c), info = cell(x, random_state(cell, 6), option)
     assert not info["active"][:, 3].any() and info["active"][:, :3].all()
     (out.square().sum() + c.square().sum()).backward()
     lstm = cell.lstm
@@ -362,7 +362,7 @@ def test_ablations_change_parameter_shapes_and_still_work():
     assert sep_comm.comm_out.weight.shape == (o, k, 2 * hs, hs)
     for ablation in ({"joint_p": True, "sep_v": True}, {"joint_p": True, "sep_comm": True}):
         cell = make_cell("option", **ablation)
-        out, _, info = cell.forward_sequence(torch.randn(3, 4, IN), None, options_for(cell, 3, 4))
+        out, _, _info = cell.forward_sequence(torch.randn(3, 4, IN), None, options_for(cell, 3, 4))
         assert out.shape == (3, 4, k * hs) and torch.isfinite(out).all()
     joint = make_cell("option", joint_p=True)
     _, mask = joint.mechanism_selection()
@@ -380,8 +380,8 @@ def test_sep_comm_with_equal_weight_sets_equals_shared_communication():
             else:
                 separate.get_parameter(name).copy_(p)
     x, state, option = torch.randn(5, 4, IN), random_state(shared, 5), options_for(shared, 5, 4)
-    out_a, (h_a, c_a), _ = shared.forward_sequence(x, state, option)
-    out_b, (h_b, c_b), _ = separate.forward_sequence(x, state, option)
+    out_a, (_h_a, c_a), _ = shared.forward_sequence(x, state, option)
+    out_b, (_h_b, c_b), _ = separate.forward_sequence(x, state, option)
     torch.testing.assert_close(out_a, out_b)
     torch.testing.assert_close(c_a, c_b)
 

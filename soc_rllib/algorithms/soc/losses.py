@@ -35,24 +35,24 @@ import torch
 from torch import Tensor
 
 __all__ = [
+    "alpha_loss",
+    "boltzmann_option_probs",
+    "call_and_return_option",
+    "epsilon_greedy_option_probs",
+    "inter_q_loss",
+    "inter_q_target_continuous",
+    "inter_q_target_discrete",
+    "intra_option_policy_loss_continuous",
+    "intra_option_policy_loss_discrete",
+    "intra_q_loss",
+    "intra_q_target",
     "masked_mean",
     "option_values",
-    "epsilon_greedy_option_probs",
-    "boltzmann_option_probs",
-    "intra_q_target",
-    "intra_q_loss",
-    "inter_q_target_discrete",
-    "inter_q_target_continuous",
-    "inter_q_loss",
-    "intra_option_policy_loss_discrete",
-    "intra_option_policy_loss_continuous",
-    "termination_loss",
-    "alpha_loss",
     "polyak_update",
-    "select_options_epsilon_greedy",
-    "select_options_boltzmann",
     "sample_termination",
-    "call_and_return_option",
+    "select_options_boltzmann",
+    "select_options_epsilon_greedy",
+    "termination_loss",
 ]
 
 
@@ -104,9 +104,7 @@ def masked_mean(x: Tensor, mask: Tensor | None = None) -> Tensor:
     return x_valid.sum() / n_valid
 
 
-def _twin_squared_error_loss(
-    predictions: Sequence[Tensor], target: Tensor, mask: Tensor | None, name: str
-) -> Tensor:
+def _twin_squared_error_loss(predictions: Sequence[Tensor], target: Tensor, mask: Tensor | None, name: str) -> Tensor:
     # sum_i E[ 1/2 (Q_i - y)^2 ], every twin against the SAME detached target y.
     if isinstance(predictions, Tensor):
         raise TypeError(
@@ -235,9 +233,7 @@ def intra_q_target(
     return y.detach()
 
 
-def intra_q_loss(
-    q_phi_taken: Sequence[Tensor], target: Tensor, mask: Tensor | None = None
-) -> Tensor:
+def intra_q_loss(q_phi_taken: Sequence[Tensor], target: Tensor, mask: Tensor | None = None) -> Tensor:
     """Intra-option Q loss J_Q(phi), summed over the twin critics (thesis eq. 3.15, 3.2.5).
 
     ``J = sum_i E[ 1/2 (Q_phi_i(s, omega, a) - y)^2 ]``, every twin regressed on
@@ -298,18 +294,14 @@ def inter_q_target_continuous(
     Returns:
         Shape ``[*B]``, detached.
     """
-    _check_same_shape(
-        "target_q_phi_min_sampled", target_q_phi_min_sampled, "log_pi_sampled", log_pi_sampled
-    )
+    _check_same_shape("target_q_phi_min_sampled", target_q_phi_min_sampled, "log_pi_sampled", log_pi_sampled)
     alpha = _as_constant(alpha)
     with torch.no_grad():
         target = target_q_phi_min_sampled - alpha * log_pi_sampled
     return target.detach()
 
 
-def inter_q_loss(
-    q_psi_current_option: Sequence[Tensor], target: Tensor, mask: Tensor | None = None
-) -> Tensor:
+def inter_q_loss(q_psi_current_option: Sequence[Tensor], target: Tensor, mask: Tensor | None = None) -> Tensor:
     """Inter-option Q loss J_Q(psi), summed over the twin critics (thesis eqs. 3.14, 3.19).
 
     ``J = sum_i E[ 1/2 (Q_psi_i(s, omega) - target)^2 ]``, both twins on the same
@@ -426,9 +418,7 @@ def termination_loss(
     Returns:
         Scalar loss.
     """
-    _check_same_shape(
-        "q_psi_next_current_option", q_psi_next_current_option, "beta_next", beta_next
-    )
+    _check_same_shape("q_psi_next_current_option", q_psi_next_current_option, "beta_next", beta_next)
     _check_same_shape("v_psi_next", v_psi_next, "beta_next", beta_next)
     _check_same_shape("terminated", terminated, "beta_next", beta_next)
     advantage = (q_psi_next_current_option - v_psi_next + margin).detach()
@@ -477,9 +467,7 @@ def alpha_loss(
 # --------------------------------------------------------------------------- #
 
 
-def polyak_update(
-    target_params: Iterable[Tensor], online_params: Iterable[Tensor], tau: float = 0.005
-) -> None:
+def polyak_update(target_params: Iterable[Tensor], online_params: Iterable[Tensor], tau: float = 0.005) -> None:
     """Polyak-average the target copies in place (thesis 3.2.5 and Algorithm 1).
 
     ``psibar_i <- tau psi_i + (1 - tau) psibar_i`` (and the same for phi_i).
@@ -527,9 +515,7 @@ def polyak_update(
 # --------------------------------------------------------------------------- #
 
 
-def select_options_epsilon_greedy(
-    q_psi: Tensor, epsilon: float, generator: torch.Generator | None = None
-) -> Tensor:
+def select_options_epsilon_greedy(q_psi: Tensor, epsilon: float, generator: torch.Generator | None = None) -> Tensor:
     """Sample options from the epsilon-greedy policy over options on ``q_psi``.
 
     With probability epsilon a uniformly random option, otherwise
@@ -554,9 +540,7 @@ def select_options_epsilon_greedy(
     return torch.where(explore, random, greedy)
 
 
-def select_options_boltzmann(
-    q_psi: Tensor, temperature: float, generator: torch.Generator | None = None
-) -> Tensor:
+def select_options_boltzmann(q_psi: Tensor, temperature: float, generator: torch.Generator | None = None) -> Tensor:
     """Sample options from the Boltzmann policy ``softmax(Q_psi(s, .) / T)``.
 
     Args:

@@ -91,7 +91,7 @@ class SOCSequenceBatcher(ConnectorV2):
             SEQ_LENS: lengths_array.astype(np.int32),
             Columns.STATE_IN: state_in,
         }
-        to_tensor = lambda x: torch.from_numpy(np.ascontiguousarray(x)).to(self.device or "cpu")  # noqa: E731
+        to_tensor = lambda x: torch.from_numpy(np.ascontiguousarray(x)).to(self.device or "cpu")
         module_batch = {
             key: ({k: to_tensor(v) for k, v in value.items()} if isinstance(value, dict) else to_tensor(value))
             for key, value in module_batch.items()

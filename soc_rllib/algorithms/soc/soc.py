@@ -38,8 +38,8 @@ from ray.rllib.utils.metrics import (
 )
 
 from soc_rllib.algorithms.presets import preset
-from soc_rllib.algorithms.validation import check_env, check_mechanisms, check_positive_ints, fail
 from soc_rllib.algorithms.soc.sequence_batch import SOCSequenceBatcher
+from soc_rllib.algorithms.validation import check_env, check_mechanisms, check_positive_ints, fail
 
 logger = logging.getLogger(__name__)
 
@@ -237,7 +237,10 @@ class SOCConfig(AlgorithmConfig):
         if self.replay_ratio <= 0:
             fail(self, f"replay_ratio must be > 0 (trained transitions per env step), got {self.replay_ratio!r}")
         if not 0 <= self.burn_in_length < self.sequence_length:
-            fail(self, f"burn_in_length must be in [0, sequence_length={self.sequence_length}), got {self.burn_in_length!r}")
+            fail(
+                self,
+                f"burn_in_length must be in [0, sequence_length={self.sequence_length}), got {self.burn_in_length!r}",
+            )
         if self.train_batch_size_per_learner < self.sequence_length:
             fail(
                 self,
@@ -354,9 +357,7 @@ class SOC(Algorithm):
         self.metrics.log_value(REPLAY_RATIO, self._transitions_trained / max(sampled_lifetime, 1), window=1)
         if num_updates:
             with self.metrics.log_time((TIMERS, SYNCH_WORKER_WEIGHTS_TIMER)):
-                self.env_runner_group.sync_weights(
-                    from_worker_or_learner_group=self.learner_group, inference_only=True
-                )
+                self.env_runner_group.sync_weights(from_worker_or_learner_group=self.learner_group, inference_only=True)
 
     def _sample_episodes(self) -> tuple[list, list]:
         """One fragment per EnvRunner, and the EnvRunners' metrics.

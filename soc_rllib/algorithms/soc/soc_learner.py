@@ -18,8 +18,8 @@ from ray.rllib.utils.annotations import override
 
 from soc_rllib.algorithms.soc import losses
 from soc_rllib.algorithms.soc.sequence_batch import LOSS_MASK, OPTIONS
-from soc_rllib.algorithms.threads import use_learner_threads
 from soc_rllib.algorithms.soc.soc_rl_module import BETA_NEXT, CRITIC_HIDDEN, POLICY_OUT, TARGET_CRITIC_HIDDEN
+from soc_rllib.algorithms.threads import use_learner_threads
 
 INTER_Q_LOSS = "inter_q_loss"
 INTRA_Q_LOSS = "intra_q_loss"
@@ -96,9 +96,7 @@ class SOCTorchLearner(TorchLearner):
             sampled, log_pi_sampled = module.squashed_gaussian_sample(fwd_out[POLICY_OUT])
             q_phi_taken = gather_last(critics.intra_q_continuous(hidden[:, :, :-1], actions), options)
             q_target_sampled = gather_last(critics.intra_q_continuous(target_hidden[:, :, :-1], sampled), options)
-            q_frozen_sampled = gather_last(
-                critics.intra_q_continuous(hidden[:, :, :-1], sampled, frozen=True), options
-            )
+            q_frozen_sampled = gather_last(critics.intra_q_continuous(hidden[:, :, :-1], sampled, frozen=True), options)
             inter_target = losses.inter_q_target_continuous(log_pi_sampled, q_target_sampled.min(dim=0).values, alpha)
             policy_loss = losses.intra_option_policy_loss_continuous(
                 log_pi_sampled, q_frozen_sampled.min(dim=0).values, alpha, mask

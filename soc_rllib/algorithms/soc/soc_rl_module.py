@@ -80,7 +80,11 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
 
     @override(TorchRLModule)
     def get_initial_state(self) -> dict[str, torch.Tensor]:
-        critic, policy, beta = self.critics.initial_state(), self.policy.initial_state(), self.termination.initial_state()
+        critic, policy, beta = (
+            self.critics.initial_state(),
+            self.policy.initial_state(),
+            self.termination.initial_state(),
+        )
         return {
             OPTION: torch.tensor(NO_OPTION, dtype=torch.int64),
             "critic_h": critic["h"],
