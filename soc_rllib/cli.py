@@ -95,7 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
     tune = commands.add_parser("tune", help="run an experiment file (tune_configs/*.yaml) with Ray Tune, then report")
     tune.add_argument("file", help="the experiment's YAML file (schema: tune_configs/README.md)")
     tune.add_argument("--smoke", action="store_true", help="a few-minute version: the file's smoke: section")
-    tune.add_argument("--storage", default="results", help="where experiments are written (default ./results)")
+    tune.add_argument("--storage", help="where experiments are written (default ./results)")
     tune.add_argument("--name", help="experiment name (default: the file's name key)")
     tune.add_argument("--resume", action="store_true", help="continue an interrupted experiment of this name")
     tune.add_argument("--dry-run", action="store_true", help="check the file, print trials and env-step budget")

@@ -65,7 +65,7 @@ def run_experiment(
     path: str | Path,
     *,
     smoke: bool = False,
-    storage: str | Path = DEFAULT_STORAGE,
+    storage: str | Path | None = None,
     resume: bool = False,
     name: str | None = None,
     verbose: int = 1,
@@ -78,7 +78,7 @@ def run_experiment(
     spec = load_spec(path, smoke=smoke)
     if name is not None:
         spec = spec.with_name(name)
-    storage = Path(storage).expanduser().resolve()
+    storage = Path(storage or DEFAULT_STORAGE).expanduser().resolve()
     experiment_dir = storage / spec.name
     if resume and not (experiment_dir / "tuner.pkl").exists():
         raise SpecError(f"{spec.source}: nothing to resume at {experiment_dir} (no Tune experiment state there)")

@@ -8,6 +8,7 @@ a cluster run. The schema is documented in ``tune_configs/README.md``.
 
 from __future__ import annotations
 
+import inspect
 import itertools
 import logging
 import math
@@ -459,8 +460,6 @@ def _check_training_key(source: str, where: str, key: str, algorithm_names: list
 
 def training_keys(algorithm_name: str) -> set[str]:
     """The keyword arguments of the algorithm config's ``training()`` (its own and RLlib's)."""
-    import inspect
-
     config_class, fixed = ALGORITHMS[algorithm_name]
     keys = set()
     for klass in config_class.__mro__:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from fast_config import fast_config
 from ray.rllib.core import DEFAULT_MODULE_ID
 
 from soc_rllib import PPOLSTMConfig, SACRecurrent, SACRecurrentConfig
@@ -21,20 +22,7 @@ def test_recurrent_sac_is_soc_with_one_option_and_no_state_abstraction():
 
 
 def test_recurrent_sac_trains_and_its_termination_never_matters(ray_session):
-    config = (
-        SACRecurrentConfig()
-        .environment("MiniGrid-Empty-5x5-v0")
-        .env_runners(num_env_runners=0, num_envs_per_env_runner=2, rollout_fragment_length=20)
-        .training(
-            num_steps_sampled_before_learning_starts=100,
-            train_batch_size_per_learner=80,
-            sequence_length=10,
-            burn_in_length=2,
-            replay_ratio=4.0,
-        )
-        .reporting(min_sample_timesteps_per_iteration=200)
-        .debugging(seed=0)
-    )
+    config = fast_config(SACRecurrentConfig)
     algo = config.build_algo()
     try:
         learner = algo.train()["learners"][DEFAULT_MODULE_ID]

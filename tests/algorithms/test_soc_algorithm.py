@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from fast_config import MINIGRID, fast_config
 from ray.rllib.core import DEFAULT_MODULE_ID
 from ray.rllib.core.columns import Columns
 from ray.rllib.core.rl_module.rl_module import RLModule
@@ -14,28 +15,6 @@ from ray.rllib.core.rl_module.rl_module import RLModule
 from soc_rllib import OC, SOC, OCConfig, SOCConfig
 from soc_rllib.algorithms.presets import PRESETS
 from soc_rllib.algorithms.soc.soc_rl_module import BETA_FIRED, OPTION, OPTION_SWITCHED
-
-MINIGRID = "MiniGrid-Empty-5x5-v0"
-
-
-def small_config(config_cls=SOCConfig, env=MINIGRID, **training):
-    """A config that trains within seconds: few steps before learning, small batches, local sampling."""
-    defaults = {
-        "num_steps_sampled_before_learning_starts": 100,
-        "train_batch_size_per_learner": 80,
-        "sequence_length": 10,
-        "burn_in_length": 2,
-        "replay_ratio": 4.0,
-    }
-    return (
-        config_cls()
-        .environment(env)
-        .training(**{**defaults, **training})
-        .env_runners(num_env_runners=0, num_envs_per_env_runner=2, rollout_fragment_length=20)
-        .reporting(min_sample_timesteps_per_iteration=200)
-        .debugging(seed=0)
-    )
-
 
 # ---------------------------------------------------------------- validation (no Ray needed)
 
@@ -89,7 +68,7 @@ def test_oc_is_soc_without_state_abstraction():
 
 @pytest.fixture(scope="module")
 def trained_soc(ray_session):
-    algo = small_config().build_algo()
+    algo = fast_config().build_algo()
     before = {k: v.clone() for k, v in algo.get_module().state_dict().items()}
     result = algo.train()
     yield algo, before, result
@@ -194,7 +173,7 @@ def test_gradient_clipping_bounds_each_optimizers_global_norm(trained_soc):
 
 @pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])
 def test_continuous_actions_train_with_finite_losses(ray_session, config_cls):
-    algo = small_config(config_cls, env="SparseReacher-v0").build_algo()
+    algo = fast_config(config_cls, env="SparseReacher-v0").build_algo()
     try:
         for _ in range(2):
             result = algo.train()
@@ -207,7 +186,7 @@ def test_continuous_actions_train_with_finite_losses(ray_session, config_cls):
 
 @pytest.mark.parametrize("sharing", [("JointP",), ("SepV",), ("SepComm",), ("JointP", "SepV", "SepComm")])
 def test_sharing_ablations_train(ray_session, sharing):
-    algo = small_config(sharing=sharing).build_algo()
+    algo = fast_config(sharing=sharing).build_algo()
     try:
         result = algo.train()
         assert np.isfinite(result["learners"][DEFAULT_MODULE_ID]["inter_q_loss"])
@@ -216,7 +195,7 @@ def test_sharing_ablations_train(ray_session, sharing):
 
 
 def test_remote_env_runner_samples_while_the_learner_trains(ray_session):
-    algo = small_config().env_runners(num_env_runners=1, num_envs_per_env_runner=2).build_algo()
+    algo = fast_config().env_runners(num_env_runners=1, num_envs_per_env_runner=2).build_algo()
     try:
         first = algo.train()
         second = algo.train()

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from fast_config import fast_config
 from ray.rllib.core.columns import Columns
 
 from soc_rllib import OCConfig, SOCConfig
@@ -35,26 +36,8 @@ EMPTY = "MiniGrid-Empty-5x5-v0"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
-def small_config(config_cls, env):
-    """Trains within seconds: few steps before learning, small batches, local sampling."""
-    return (
-        config_cls()
-        .environment(env)
-        .training(
-            num_steps_sampled_before_learning_starts=100,
-            train_batch_size_per_learner=80,
-            sequence_length=10,
-            burn_in_length=2,
-            replay_ratio=4.0,
-        )
-        .env_runners(num_env_runners=0, num_envs_per_env_runner=2, rollout_fragment_length=20)
-        .reporting(min_sample_timesteps_per_iteration=200)
-        .debugging(seed=0)
-    )
-
-
 def train_and_save(config_cls, env, iterations, path):
-    algo = small_config(config_cls, env).build_algo()
+    algo = fast_config(config_cls, env).build_algo()
     try:
         results = [algo.train() for _ in range(iterations)]
         return Path(algo.save_to_path(path)), results
@@ -273,7 +256,7 @@ def test_an_algorithm_checkpoint_of_another_algorithm_fails_clearly(ray_session,
     """Recurrent SAC runs SOC's module with one option: the Algorithm's class tells it apart."""
     from soc_rllib import SACRecurrentConfig
 
-    algo = small_config(SACRecurrentConfig, EMPTY).build_algo()
+    algo = fast_config(SACRecurrentConfig, EMPTY).build_algo()
     try:
         path = algo.save_to_path(tmp_path / "sac")
     finally:
