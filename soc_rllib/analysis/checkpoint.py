@@ -79,7 +79,7 @@ def inspect_checkpoint(checkpoint: str | Path) -> CheckpointInfo:
     from soc_rllib.algorithms.soc import SOC
     from soc_rllib.algorithms.soc.soc_rl_module import SOCTorchRLModule
 
-    path = Path(checkpoint).expanduser()
+    path = Path(checkpoint).expanduser().resolve()  # RLlib reads checkpoints by absolute path (pyarrow URIs)
     if not path.exists():
         raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
     if not path.is_dir():

@@ -291,3 +291,11 @@ def test_cli_analyze_writes_the_outputs_and_reports_bad_input(soc_checkpoint, tm
     }
     assert main(["analyze", str(tmp_path / "nowhere"), "--env", DOORKEY]) == 2
     assert "soc-rllib analyze: error: checkpoint" in capsys.readouterr().err
+
+
+def test_cli_analyze_takes_a_checkpoint_path_relative_to_the_working_directory(soc_checkpoint, tmp_path, monkeypatch):
+    algorithm_dir = soc_checkpoint[0]
+    monkeypatch.chdir(algorithm_dir.parent)
+    out = tmp_path / "relative"
+    assert main(["analyze", algorithm_dir.name, "--env", DOORKEY, "--episodes", "1", "--out", str(out)]) == 0
+    assert (out / JSON_FILE).is_file()
