@@ -94,7 +94,17 @@ down() {
         [ -z "$(session_pids)" ] && break
         sleep 0.2
     done
-    pkill -KILL -s "$(cat "$SESSION_FILE")" 2>/dev/null || true
+    # A process may be spawned while the others stop, and a killed one takes a moment to
+    # exit: kill until the session is empty.
+    for _ in $(seq 1 50); do
+        [ -z "$(session_pids)" ] && break
+        pkill -KILL -s "$(cat "$SESSION_FILE")" 2>/dev/null || true
+        sleep 0.2
+    done
+    if [ -n "$(session_pids)" ]; then
+        echo "processes of the local cluster survived SIGKILL: $(session_pids | tr '\n' ' ')" >&2
+        exit 1
+    fi
     rm -f "$SESSION_FILE"
     echo "local cluster down"
 }
