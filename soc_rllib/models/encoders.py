@@ -19,7 +19,7 @@ from soc_rllib.models.rim import GroupLinear
 IMAGE_CHANNELS = (16, 32, 64)
 
 
-class MaxPool2x2(nn.Module):
+def max_pool_2x2(x: torch.Tensor) -> torch.Tensor:
     """2x2 max pooling (stride 2, floor), fast when no gradient is needed.
 
     Target critics and acting need no gradient; there the max of four strided
@@ -27,14 +27,46 @@ class MaxPool2x2(nn.Module):
     indices its backward needs (measured: 0.6 ms against 4.8 ms for 1344 MiniGrid
     feature maps). With gradients, ``max_pool2d`` is the faster of the two.
     """
+    if torch.is_grad_enabled() and x.requires_grad:
+        return nn.functional.max_pool2d(x, 2)
+    height, width = x.shape[-2] // 2 * 2, x.shape[-1] // 2 * 2
+    x = x[..., :height, :width]
+    rows = torch.maximum(x[..., 0::2, :], x[..., 1::2, :])
+    return torch.maximum(rows[..., 0::2], rows[..., 1::2])
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        if torch.is_grad_enabled() and x.requires_grad:
-            return nn.functional.max_pool2d(x, 2)
-        height, width = x.shape[-2] // 2 * 2, x.shape[-1] // 2 * 2
-        x = x[..., :height, :width]
-        rows = torch.maximum(x[..., 0::2, :], x[..., 1::2, :])
-        return torch.maximum(rows[..., 0::2], rows[..., 1::2])
+
+class MiniGridCNN(nn.Module):
+    """conv 2x2 -> ReLU -> max-pool 2x2 -> conv 2x2 -> ReLU -> conv 2x2 -> ReLU, flattened.
+
+    Two exact rewrites make it cheaper than the plain layer stack (measured on one
+    thread, 1344 MiniGrid images, forward+backward: 6.6 ms against 10.4 ms):
+
+    * the ReLU runs after the pooling, on a quarter of the values: max and ReLU
+      commute, both being monotone;
+    * a last convolution whose kernel covers its whole input (MiniGrid's 7x7 view
+      leaves 2x2) is a linear map of the flattened input, and one matmul is about
+      3x faster than oneDNN's convolution at that size.
+
+    Expects channels-last float images ``[N, C, H, W]``.
+    """
+
+    def __init__(self, channels: int) -> None:
+        super().__init__()
+        c1, c2, c3 = IMAGE_CHANNELS
+        self.conv1 = nn.Conv2d(channels, c1, 2)
+        self.conv2 = nn.Conv2d(c1, c2, 2)
+        self.conv3 = nn.Conv2d(c2, c3, 2)
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        # In place: neither a pooling's nor a convolution's backward needs its output.
+        hidden = max_pool_2x2(self.conv1(images)).relu_()
+        hidden = self.conv2(hidden).relu_()
+        if tuple(hidden.shape[-2:]) != self.conv3.kernel_size:
+            return self.conv3(hidden).relu_().flatten(1)
+        # Flattened in (h, w, c) order on both sides; for channels-last tensors both are views.
+        flat = hidden.permute(0, 2, 3, 1).reshape(hidden.shape[0], -1)
+        weight = self.conv3.weight.permute(0, 2, 3, 1).reshape(self.conv3.out_channels, -1)
+        return nn.functional.linear(flat, weight, self.conv3.bias).relu_()
 
 
 def is_image_space(space: gym.Space) -> bool:
@@ -55,24 +87,12 @@ class GroupedImageEncoder(nn.Module):
         # Channels-last weights and inputs: the env's HWC images need no transpose, and
         # oneDNN's convolutions are faster in that layout (measured on one thread, 1344
         # MiniGrid images: 11.1 ms forward+backward per CNN against 16.4 ms in NCHW).
-        self.members = nn.ModuleList(self._cnn(channels) for _ in range(members)).to(memory_format=torch.channels_last)
-        with torch.no_grad():
-            self.output_size = self.members[0](torch.zeros(1, channels, height, width)).shape[-1]
-
-    @staticmethod
-    def _cnn(channels: int) -> nn.Sequential:
-        c1, c2, c3 = IMAGE_CHANNELS
-        # In-place ReLUs: a convolution's backward does not need its output.
-        return nn.Sequential(
-            nn.Conv2d(channels, c1, 2),
-            nn.ReLU(inplace=True),
-            MaxPool2x2(),
-            nn.Conv2d(c1, c2, 2),
-            nn.ReLU(inplace=True),
-            nn.Conv2d(c2, c3, 2),
-            nn.ReLU(inplace=True),
-            nn.Flatten(),
+        self.members = nn.ModuleList(MiniGridCNN(channels) for _ in range(members)).to(
+            memory_format=torch.channels_last
         )
+        with torch.no_grad():
+            sample = torch.zeros(1, channels, height, width).contiguous(memory_format=torch.channels_last)
+            self.output_size = self.members[0](sample).shape[-1]
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         # uint8 HWC from the env -> float NCHW in channels-last layout (the same memory order).
