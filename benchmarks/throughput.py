@@ -8,7 +8,7 @@ EnvRunner setup unless ``--env-runners`` overrides it. Each row builds its algor
 past the first learning step, then times ``--iterations`` training iterations.
 Writes ``benchmarks/results/throughput.md``.
 
-    python benchmarks/throughput.py [--replay-ratio 32] [--iterations 3]
+    python benchmarks/throughput.py [--replay-ratio 32] [--iterations 6]
 """
 
 from __future__ import annotations
@@ -106,7 +106,7 @@ def measure(config, iterations: int, env_runners: int | None) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--replay-ratio", type=float, default=32.0)
-    parser.add_argument("--iterations", type=int, default=3)
+    parser.add_argument("--iterations", type=int, default=6)
     parser.add_argument("--rows", default="SOC,OC,DQN-LSTM,A2C,A2C-RIM,PPO-LSTM")
     parser.add_argument("--env-runners", type=int, default=None, help="override num_env_runners of every row")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "throughput.md")

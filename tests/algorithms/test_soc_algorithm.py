@@ -32,6 +32,8 @@ from soc_rllib.algorithms.soc.soc_rl_module import BETA_FIRED, OPTION, OPTION_SW
         ({"replay_ratio": 0}, "replay_ratio must be > 0"),
         ({"burn_in_length": 20}, r"burn_in_length must be in \[0, sequence_length=20\)"),
         ({"train_batch_size_per_learner": 10}, "must hold at least one sequence"),
+        ({"replay_buffer_config": {"type": "EpisodeReplayBuffer"}}, "must name .*SequenceEpisodeReplayBuffer"),
+        ({"replay_buffer_config": {"type": "no.such.Buffer"}}, "got 'no.such.Buffer'"),
     ],
 )
 def test_validate_rejects_impossible_settings(training, message):

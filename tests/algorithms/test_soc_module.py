@@ -1,4 +1,4 @@
-"""SOC's RLModule and sequence batcher on their own: shapes, option execution, targets."""
+"""SOC's RLModule and sequence replay on their own: shapes, option execution, targets."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 from ray.rllib.env.single_agent_episode import SingleAgentEpisode
 
 from soc_rllib import OCConfig, SOCConfig
-from soc_rllib.algorithms.soc.sequence_batch import LOSS_MASK, OPTIONS, SEQ_LENS, SOCSequenceBatcher
+from soc_rllib.algorithms.soc.sequence_replay import LOSS_MASK, OPTIONS, SEQUENCE_LENGTHS, SequenceEpisodeReplayBuffer
 from soc_rllib.algorithms.soc.soc_rl_module import BETA_FIRED, OPTION, OPTION_SWITCHED, SOCTorchRLModule
 from soc_rllib.envs import make_env
 
@@ -118,68 +118,93 @@ def test_squashed_gaussian_log_prob_matches_change_of_variables():
     assert torch.allclose(log_prob[0], expected, atol=1e-5)
 
 
-def test_sequence_batcher_pads_masks_and_marks_only_termination():
-    module = build_module()
+def recorded_episode(module, length, terminated=False, truncated=False, t_started=0, marker=0):
+    """An episode as an EnvRunner returns it; observation t is filled with ``marker + t``, state_out i with i + 1."""
     initial = {k: v.numpy() for k, v in module.get_initial_state().items()}
     obs_space, act_space = module.observation_space, module.action_space
+    episode = SingleAgentEpisode(
+        observations=[np.full(obs_space.shape, marker + t, dtype=obs_space.dtype) for t in range(length + 1)],
+        actions=[act_space.sample() for _ in range(length)],
+        rewards=[float(i) for i in range(length)],
+        extra_model_outputs={
+            OPTION: [i % 3 for i in range(length)],
+            Columns.STATE_OUT: [{k: v + i + 1 for k, v in initial.items()} for i in range(length)],
+        },
+        terminated=terminated,
+        truncated=truncated,
+        observation_space=obs_space,
+        action_space=act_space,
+        t_started=t_started,
+        len_lookback_buffer=0,
+    )
+    return episode.to_numpy()
 
-    def episode(length, terminated, truncated, t_started=0):
-        obs = [obs_space.sample() for _ in range(length + 1)]
-        state_outs = {k: np.stack([v + i + 1 for i in range(length)]) for k, v in initial.items()}
-        return SingleAgentEpisode(
-            observations=obs,
-            actions=[act_space.sample() for _ in range(length)],
-            rewards=[float(i) for i in range(length)],
-            extra_model_outputs={
-                OPTION: [i % 3 for i in range(length)],
-                Columns.STATE_OUT: [{k: v[i] for k, v in state_outs.items()} for i in range(length)],
-            },
-            terminated=terminated,
-            truncated=truncated,
-            observation_space=obs_space,
-            action_space=act_space,
-            t_started=t_started,
-            len_lookback_buffer=0,
-        )
 
-    episodes = [episode(3, terminated=True, truncated=False), episode(5, terminated=False, truncated=True)]
-    batcher = SOCSequenceBatcher(sequence_length=6, burn_in_length=2)
-    batch = batcher(rl_module={"default_policy": module}, batch={}, episodes=episodes)["default_policy"]
-    assert batch[Columns.OBS].shape == (2, 7, 7, 7, 3)
-    assert batch[Columns.OBS].dtype == torch.uint8
+def numpy_initial_state(module):
+    return {k: v.numpy() for k, v in module.get_initial_state().items()}
+
+
+def test_replayed_sequences_are_padded_masked_and_mark_only_termination():
+    module = build_module()
+    buffer = SequenceEpisodeReplayBuffer(capacity=1000)
+    buffer.add([recorded_episode(module, 3, terminated=True), recorded_episode(module, 5, truncated=True)])
+    batch = buffer.cut_sequences([(0, 0), (1, 0)], 6, 2, numpy_initial_state(module))
+    assert batch[Columns.OBS].shape == (2, 7, 7, 7, 3) and batch[Columns.OBS].dtype == np.uint8
+    assert batch[Columns.OBS][0, :4, 0, 0, 0].tolist() == [0, 1, 2, 3] and not batch[Columns.OBS][0, 4:].any()
     assert batch[OPTIONS].tolist() == [[0, 1, 2, 0, 0, 0], [0, 1, 2, 0, 1, 0]]
-    assert batch[SEQ_LENS].tolist() == [3, 5]
+    assert batch[SEQUENCE_LENGTHS].tolist() == [3, 5]
     # Termination is flagged on the last real step; a truncation is not a termination.
     assert batch[Columns.TERMINATEDS].tolist() == [[False, False, True, False, False, False], [False] * 6]
-    # Episodes starting at t=0 need no burn-in: only padding is masked.
+    # Sequences starting at t=0 need no burn-in: only padding is masked.
     assert batch[LOSS_MASK].tolist() == [[True] * 3 + [False] * 3, [True] * 5 + [False]]
     assert (batch[Columns.STATE_IN][OPTION] == -1).all()
 
 
-def test_sequence_batcher_starts_a_mid_episode_chunk_from_the_stored_state_with_burn_in():
+def test_a_mid_episode_sequence_starts_from_the_stored_state_with_burn_in():
     module = build_module()
-    obs_space, act_space = module.observation_space, module.action_space
-    initial = {k: v.numpy() for k, v in module.get_initial_state().items()}
-    length = 8
-    full = SingleAgentEpisode(
-        observations=[obs_space.sample() for _ in range(length + 1)],
-        actions=[act_space.sample() for _ in range(length)],
-        rewards=[0.0] * length,
-        extra_model_outputs={
-            OPTION: [1] * length,
-            Columns.STATE_OUT: [{k: v + 10 * (i + 1) for k, v in initial.items()} for i in range(length)],
-        },
-        observation_space=obs_space,
-        action_space=act_space,
-        len_lookback_buffer=0,
-    )
-    chunk = full.slice(slice(3, 7), len_lookback_buffer=1)  # steps 3..6, as the replay buffer cuts it
-    batcher = SOCSequenceBatcher(sequence_length=5, burn_in_length=2)
-    batch = batcher(rl_module={"default_policy": module}, batch={}, episodes=[chunk])["default_policy"]
+    initial = numpy_initial_state(module)
+    buffer = SequenceEpisodeReplayBuffer(capacity=1000)
+    buffer.add(recorded_episode(module, 8, terminated=True))
+    batch = buffer.cut_sequences([(0, 3), (0, 6)], 5, 2, initial)
     # The state before step 3 is what the EnvRunner emitted after step 2.
-    assert torch.allclose(batch[Columns.STATE_IN]["critic_h"][0], torch.as_tensor(initial["critic_h"] + 30))
-    assert batch[LOSS_MASK].tolist() == [[False, False, True, True, False]]
-    np.testing.assert_array_equal(batch[Columns.OBS][0, :5].numpy(), np.stack(full.get_observations(slice(3, 8))))
+    np.testing.assert_array_equal(batch[Columns.STATE_IN]["critic_h"][0], initial["critic_h"] + 3)
+    assert batch[LOSS_MASK].tolist() == [[False, False, True, True, True], [False, False, False, False, False]]
+    assert batch[Columns.OBS][0, :, 0, 0, 0].tolist() == [3, 4, 5, 6, 7, 8]
+    # Steps 6 and 7 end the episode: the sequence is cut there, termination on its last step.
+    assert batch[SEQUENCE_LENGTHS].tolist() == [5, 2]
+    assert batch[Columns.TERMINATEDS][1].tolist() == [False, True, False, False, False]
+
+
+def test_an_episode_stored_from_mid_way_starts_from_its_lookback_state():
+    module = build_module()
+    initial = numpy_initial_state(module)
+    full = recorded_episode(module, 8)
+    buffer = SequenceEpisodeReplayBuffer(capacity=1000)
+    buffer.add(full.slice(slice(3, 8), len_lookback_buffer=1))  # its first fragment was never stored
+    batch = buffer.cut_sequences([(0, 0)], 4, 2, initial)
+    np.testing.assert_array_equal(batch[Columns.STATE_IN]["policy_c"][0], initial["policy_c"] + 3)
+    assert batch[Columns.OBS][0, :, 0, 0, 0].tolist() == [3, 4, 5, 6, 7]
+    assert batch[LOSS_MASK].tolist() == [[False, False, True, True]]
+
+
+def test_sampling_draws_start_steps_uniformly_and_follows_growth_and_eviction():
+    module = build_module()
+    initial = numpy_initial_state(module)
+    buffer = SequenceEpisodeReplayBuffer(capacity=30, seed=0)
+    full = recorded_episode(module, 25, marker=0)
+    ongoing = full.slice(slice(0, 10))
+    buffer.add([recorded_episode(module, 10, marker=100, terminated=True), ongoing])
+    starts = buffer.sample_sequences(4000, 3, 1, initial)[Columns.OBS][:, 0, 0, 0, 0]
+    counts = np.bincount(starts, minlength=110)
+    assert set(np.flatnonzero(counts)) == set(range(10)) | set(range(100, 110)), "every stored step, nothing else"
+    assert counts.max() < 2 * counts[counts > 0].min(), "uniform over stored steps"
+
+    # The ongoing episode grows by its next fragment: its new steps are sampled too.
+    continuation = full.slice(slice(10, 25), len_lookback_buffer=1)
+    buffer.add(continuation)
+    starts = buffer.sample_sequences(4000, 3, 1, initial)[Columns.OBS][:, 0, 0, 0, 0]
+    assert set(np.unique(starts)) == set(range(25)), "over capacity: the older, finished episode was evicted"
+    assert buffer.get_num_episodes() == 1
 
 
 @pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])

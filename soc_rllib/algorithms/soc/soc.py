@@ -21,9 +21,10 @@ from typing import Any
 import numpy as np
 from ray.rllib.algorithms.algorithm import Algorithm
 from ray.rllib.algorithms.algorithm_config import AlgorithmConfig, NotProvided
-from ray.rllib.connectors.learner import LearnerConnectorPipeline
+from ray.rllib.core import DEFAULT_MODULE_ID
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 from ray.rllib.execution.rollout_ops import synchronous_parallel_sample
+from ray.rllib.policy.sample_batch import MultiAgentBatch, SampleBatch
 from ray.rllib.utils.annotations import override
 from ray.rllib.utils.metrics import (
     ENV_RUNNER_RESULTS,
@@ -36,14 +37,17 @@ from ray.rllib.utils.metrics import (
     SYNCH_WORKER_WEIGHTS_TIMER,
     TIMERS,
 )
+from ray.rllib.utils.numpy import convert_to_numpy
+from ray.rllib.utils.serialization import deserialize_type
 
 from soc_rllib.algorithms.presets import preset
-from soc_rllib.algorithms.soc.sequence_batch import SOCSequenceBatcher
+from soc_rllib.algorithms.soc.sequence_replay import SEQUENCE_LENGTHS, SequenceEpisodeReplayBuffer
 from soc_rllib.algorithms.validation import check_env, check_mechanisms, check_positive_ints, fail
 
 logger = logging.getLogger(__name__)
 
 SHARING_MODES = ("JointP", "SepV", "SepComm")
+REPLAY_BUFFER_TYPE = f"{SequenceEpisodeReplayBuffer.__module__}.{SequenceEpisodeReplayBuffer.__name__}"
 OPTION_SELECTIONS = ("epsilon_greedy", "boltzmann")
 
 # Keys of the result dict (under ``LEARNER_RESULTS`` / the top level).
@@ -98,7 +102,8 @@ class SOCConfig(AlgorithmConfig):
         # 59 ms for 640 transitions, 95 ms for 1280 on one core).
         self.train_batch_size_per_learner = 64 * 20
         self.num_steps_sampled_before_learning_starts = 1000
-        self.replay_buffer_config = {"type": "EpisodeReplayBuffer", "capacity": 100_000}
+        # A string: RLlib adds its episode-buffer settings to types whose name says EpisodeReplayBuffer.
+        self.replay_buffer_config = {"type": REPLAY_BUFFER_TYPE, "capacity": 100_000}
         # Sampling: 8 envs x 100 steps per request to the EnvRunner; shorter fragments
         # spend more of each iteration waiting on requests (measured on DoorKey:
         # 366 env steps/s with 20, 399 with 50, 416 with 100).
@@ -247,8 +252,14 @@ class SOCConfig(AlgorithmConfig):
                 f"train_batch_size_per_learner={self.train_batch_size_per_learner} must hold at least one "
                 f"sequence of sequence_length={self.sequence_length} steps",
             )
-        if "EpisodeReplayBuffer" not in self.replay_buffer_config.get("type", ""):
-            fail(self, "replay_buffer_config['type'] must be an episode replay buffer (sequences are replayed)")
+        buffer_type = self.replay_buffer_config.get("type")
+        resolved = deserialize_type(buffer_type) if isinstance(buffer_type, str) else None
+        if not (isinstance(resolved, type) and issubclass(resolved, SequenceEpisodeReplayBuffer)):
+            fail(
+                self,
+                f"replay_buffer_config['type'] must name {REPLAY_BUFFER_TYPE} or a subclass of it "
+                f"(an import path string; it cuts the replayed sequences), got {buffer_type!r}",
+            )
         check_env(self)
 
     @property
@@ -281,19 +292,6 @@ class SOCConfig(AlgorithmConfig):
 
         return SOCTorchLearner
 
-    @override(AlgorithmConfig)
-    def build_learner_connector(self, input_observation_space, input_action_space, device=None):
-        # Sequences are cut and padded by one piece that knows the module's state layout.
-        return LearnerConnectorPipeline(
-            connectors=[
-                SOCSequenceBatcher(
-                    sequence_length=self.sequence_length, burn_in_length=self.burn_in_length, device=device
-                )
-            ],
-            input_observation_space=input_observation_space,
-            input_action_space=input_action_space,
-        )
-
 
 SAMPLE_TAG = "soc_sample"
 
@@ -317,6 +315,11 @@ class SOC(Algorithm):
         self._transitions_trained = 0
         self._option_counts_iteration = -1
         self._option_counts: dict[str, Any] = {}
+        # Sequences that start an episode start from the module's initial state.
+        results = self.learner_group.foreach_learner(
+            lambda learner: convert_to_numpy(learner.module[DEFAULT_MODULE_ID].get_initial_state())
+        )
+        self._initial_state = next(iter(results)).get()
 
     @override(Algorithm)
     def training_step(self) -> None:
@@ -330,28 +333,29 @@ class SOC(Algorithm):
         sampled_lifetime = self.metrics.peek((ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME), default=0)
         if sampled_lifetime < self.config.num_steps_sampled_before_learning_starts:
             return
-        batch_size = self.config.train_batch_size_per_learner
-        self._updates_owed += sum(len(e) for e in episodes) * self.config.replay_ratio / batch_size
+        sequence_length = self.config.sequence_length
+        num_sequences = self.config.train_batch_size_per_learner // sequence_length
+        transitions_per_update = num_sequences * sequence_length  # padding included
+        self._updates_owed += sum(len(e) for e in episodes) * self.config.replay_ratio / transitions_per_update
         num_updates = int(self._updates_owed)
         self._updates_owed -= num_updates
         for _ in range(num_updates):
             with self.metrics.log_time((TIMERS, REPLAY_BUFFER_SAMPLE_TIMER)):
-                sequences = self.local_replay_buffer.sample(
-                    num_items=batch_size,
-                    batch_length_T=self.config.sequence_length,
-                    n_step=1,
-                    lookback=1,
-                    gamma=self.config.gamma,
-                    sample_episodes=True,
+                sequences = self.local_replay_buffer.sample_sequences(
+                    num_sequences=num_sequences,
+                    sequence_length=sequence_length,
+                    burn_in_length=self.config.burn_in_length,
+                    initial_state=self._initial_state,
                 )
+            batch = MultiAgentBatch(
+                {DEFAULT_MODULE_ID: SampleBatch(sequences)}, env_steps=int(sequences[SEQUENCE_LENGTHS].sum())
+            )
             with self.metrics.log_time((TIMERS, LEARNER_UPDATE_TIMER)):
                 learner_results = self.learner_group.update(
-                    episodes=sequences,
-                    timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: sampled_lifetime},
+                    batch=batch, timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: sampled_lifetime}
                 )
             self.metrics.aggregate(learner_results, key=LEARNER_RESULTS)
-        # The replay ratio counts whole batches (sequences x length), padding included.
-        self._transitions_trained += num_updates * batch_size
+        self._transitions_trained += num_updates * transitions_per_update
 
         self.metrics.log_value(NUM_TRANSITIONS_TRAINED_LIFETIME, self._transitions_trained, window=1)
         self.metrics.log_value(REPLAY_RATIO, self._transitions_trained / max(sampled_lifetime, 1), window=1)

@@ -17,7 +17,7 @@ from ray.rllib.core.rl_module.apis import TargetNetworkAPI
 from ray.rllib.utils.annotations import override
 
 from soc_rllib.algorithms.soc import losses
-from soc_rllib.algorithms.soc.sequence_batch import LOSS_MASK, OPTIONS
+from soc_rllib.algorithms.soc.sequence_replay import LOSS_MASK, OPTIONS
 from soc_rllib.algorithms.soc.soc_rl_module import BETA_NEXT, CRITIC_HIDDEN, POLICY_OUT, TARGET_CRITIC_HIDDEN
 from soc_rllib.algorithms.threads import use_learner_threads
 

@@ -25,7 +25,7 @@ from ray.rllib.core.rl_module.apis import InferenceOnlyAPI, TargetNetworkAPI
 from ray.rllib.core.rl_module.torch import TorchRLModule
 from ray.rllib.utils.annotations import override
 
-from soc_rllib.algorithms.soc.sequence_batch import OPTIONS
+from soc_rllib.algorithms.soc.sequence_replay import OPTIONS
 from soc_rllib.models.critics import RecurrentCriticEnsemble
 from soc_rllib.models.option_networks import OptionPolicy, TerminationNetwork
 
