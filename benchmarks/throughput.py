@@ -131,10 +131,10 @@ def main() -> None:
         f"# Training throughput on {ENV}",
         "",
         (
-            f"Machine: {platform.processor() or platform.machine()}, 2 cores, torch {torch.__version__}, one torch thread, "
-            f"Ray local mode with 2 CPUs. Off-policy rows: replay ratio {args.replay_ratio} trained transitions per "
-            f"env step, batches of {BATCH // SEQUENCE_LENGTH} sequences x {SEQUENCE_LENGTH} steps, {WARMUP_STEPS} warm-up "
-            "steps; "
+            f"Machine: {platform.processor() or platform.machine()}, 2 cores, torch {torch.__version__}, "
+            "one torch thread, a local Ray instance with 2 CPUs (not Ray's local_mode). Off-policy rows: "
+            f"replay ratio {args.replay_ratio} trained transitions per env step, batches of "
+            f"{BATCH // SEQUENCE_LENGTH} sequences x {SEQUENCE_LENGTH} steps, {WARMUP_STEPS} warm-up steps; "
             f"{args.iterations} timed iterations of at least {STEPS_PER_ITERATION} env steps. A2C rows are on-policy "
             "(each step trained once); PPO-LSTM is RLlib's PPO with its own defaults."
         ),
