@@ -7,10 +7,11 @@ option's policy reads only the top-k of K recurrent independent mechanisms,
 selected by a learned option->mechanism table; without it (OC, see
 ``soc_rllib.algorithms.oc``) one LSTM reads the full state.
 
-Training is off-policy on RLlib's episode replay buffer: sequences of
-``sequence_length`` steps start from the recurrent state the EnvRunner stored,
-and a chunk that starts mid-episode warms up for ``burn_in_length`` steps
-before it contributes to the losses.
+Training is off-policy on RLlib's episode replay buffer (the subclass in
+``sequence_replay.py`` cuts the batch): sequences of ``sequence_length`` steps
+start from the recurrent state the EnvRunner stored, and a sequence that starts
+mid-episode warms up for ``burn_in_length`` steps before it contributes to the
+losses.
 """
 
 from __future__ import annotations
@@ -176,7 +177,9 @@ class SOCConfig(AlgorithmConfig):
             sequence_length: steps per replayed sequence.
             burn_in_length: steps that only warm up the recurrent state of a
                 sequence that starts mid-episode.
-            replay_buffer_config: RLlib replay buffer config (an episode buffer).
+            replay_buffer_config: RLlib replay buffer config, merged into the default;
+                ``type`` is the import path of ``SequenceEpisodeReplayBuffer`` or a
+                subclass (``capacity`` in env steps).
             num_steps_sampled_before_learning_starts: env steps before the first update.
         """
         super().training(**kwargs)
