@@ -14,6 +14,7 @@ from ray.rllib.core.rl_module.rl_module import RLModule
 
 from soc_rllib import OC, SOC, OCConfig, SOCConfig
 from soc_rllib.algorithms.presets import PRESETS
+from soc_rllib.algorithms.soc.sequence_replay import SequenceEpisodeReplayBuffer
 from soc_rllib.algorithms.soc.soc_rl_module import BETA_FIRED, OPTION, OPTION_SWITCHED
 
 # ---------------------------------------------------------------- validation (no Ray needed)
@@ -32,7 +33,10 @@ from soc_rllib.algorithms.soc.soc_rl_module import BETA_FIRED, OPTION, OPTION_SW
         ({"replay_ratio": 0}, "replay_ratio must be > 0"),
         ({"burn_in_length": 20}, r"burn_in_length must be in \[0, sequence_length=20\)"),
         ({"train_batch_size_per_learner": 10}, "must hold at least one sequence"),
-        ({"replay_buffer_config": {"type": "EpisodeReplayBuffer"}}, "must name .*SequenceEpisodeReplayBuffer"),
+        (
+            {"replay_buffer_config": {"type": "EpisodeReplayBuffer"}},
+            "must be SequenceEpisodeReplayBuffer or a subclass",
+        ),
         ({"replay_buffer_config": {"type": "no.such.Buffer"}}, "got 'no.such.Buffer'"),
     ],
 )
@@ -40,6 +44,16 @@ def test_validate_rejects_impossible_settings(training, message):
     config = SOCConfig().environment(MINIGRID).training(**training)
     with pytest.raises(ValueError, match=message):
         config.validate()
+
+
+@pytest.mark.parametrize(
+    "buffer_type", [SequenceEpisodeReplayBuffer, "soc_rllib.algorithms.soc.sequence_replay.SequenceEpisodeReplayBuffer"]
+)
+def test_the_replay_buffer_type_may_be_the_class_or_its_path_as_tune_round_trips_it(buffer_type):
+    config = SOCConfig().environment(MINIGRID).training(replay_buffer_config={"type": buffer_type})
+    config.validate()
+    # Tune's placement calls this: RLlib's update_from_dict turns the path into the class.
+    assert SOC.default_resource_request(config).required_resources["CPU"] == 2
 
 
 def test_validate_rejects_sharing_without_state_abstraction_and_unknown_envs():

@@ -48,13 +48,21 @@ from soc_rllib.algorithms.validation import check_env, check_mechanisms, check_p
 logger = logging.getLogger(__name__)
 
 SHARING_MODES = ("JointP", "SepV", "SepComm")
-REPLAY_BUFFER_TYPE = f"{SequenceEpisodeReplayBuffer.__module__}.{SequenceEpisodeReplayBuffer.__name__}"
 OPTION_SELECTIONS = ("epsilon_greedy", "boltzmann")
 
 # Keys of the result dict (under ``LEARNER_RESULTS`` / the top level).
 NUM_TRANSITIONS_TRAINED_LIFETIME = "num_transitions_trained_lifetime"
 REPLAY_RATIO = "replay_ratio"
 OPTION_STATS = "options"
+
+
+def replay_buffer_class(replay_buffer_config: dict[str, Any]) -> type[SequenceEpisodeReplayBuffer] | None:
+    """The buffer class that ``type`` names (a class or an import path, as RLlib writes either), if usable."""
+    buffer_type = replay_buffer_config.get("type")
+    resolved = deserialize_type(buffer_type) if isinstance(buffer_type, str) else buffer_type
+    if isinstance(resolved, type) and issubclass(resolved, SequenceEpisodeReplayBuffer):
+        return resolved
+    return None
 
 
 class SOCConfig(AlgorithmConfig):
@@ -103,8 +111,7 @@ class SOCConfig(AlgorithmConfig):
         # 59 ms for 640 transitions, 95 ms for 1280 on one core).
         self.train_batch_size_per_learner = 64 * 20
         self.num_steps_sampled_before_learning_starts = 1000
-        # A string: RLlib adds its episode-buffer settings to types whose name says EpisodeReplayBuffer.
-        self.replay_buffer_config = {"type": REPLAY_BUFFER_TYPE, "capacity": 100_000}
+        self.replay_buffer_config = {"type": SequenceEpisodeReplayBuffer, "capacity": 100_000}
         # Sampling: 8 envs x 100 steps per request to the EnvRunner; shorter fragments
         # spend more of each iteration waiting on requests (measured on DoorKey:
         # 366 env steps/s with 20, 399 with 50, 416 with 100).
@@ -255,13 +262,11 @@ class SOCConfig(AlgorithmConfig):
                 f"train_batch_size_per_learner={self.train_batch_size_per_learner} must hold at least one "
                 f"sequence of sequence_length={self.sequence_length} steps",
             )
-        buffer_type = self.replay_buffer_config.get("type")
-        resolved = deserialize_type(buffer_type) if isinstance(buffer_type, str) else None
-        if not (isinstance(resolved, type) and issubclass(resolved, SequenceEpisodeReplayBuffer)):
+        if replay_buffer_class(self.replay_buffer_config) is None:
             fail(
                 self,
-                f"replay_buffer_config['type'] must name {REPLAY_BUFFER_TYPE} or a subclass of it "
-                f"(an import path string; it cuts the replayed sequences), got {buffer_type!r}",
+                "replay_buffer_config['type'] must be SequenceEpisodeReplayBuffer or a subclass (the class or its "
+                f"import path; it cuts the replayed sequences), got {self.replay_buffer_config.get('type')!r}",
             )
         check_env(self)
 
@@ -323,6 +328,13 @@ class SOC(Algorithm):
             lambda learner: convert_to_numpy(learner.module[DEFAULT_MODULE_ID].get_initial_state())
         )
         self._initial_state = next(iter(results)).get()
+
+    @override(Algorithm)
+    def _create_local_replay_buffer_if_necessary(self, config: SOCConfig) -> SequenceEpisodeReplayBuffer:
+        # RLlib's version takes the type only as a string; SOC's config may hold the class.
+        settings = {key: value for key, value in config.replay_buffer_config.items() if key != "type"}
+        settings.setdefault("metrics_num_episodes_for_smoothing", config.metrics_num_episodes_for_smoothing)
+        return replay_buffer_class(config.replay_buffer_config)(**settings)
 
     @override(Algorithm)
     def training_step(self) -> None:
