@@ -129,6 +129,13 @@ def test_option_table_value_projection_and_heads_learn(trained_soc):
         assert not torch.equal(before[name], after[name]), f"{name} did not change"
 
 
+def test_the_learner_refuses_episodes_with_a_clear_error(trained_soc):
+    algo, _, _ = trained_soc
+    episodes = algo.env_runner.sample(num_timesteps=20, random_actions=False)
+    with pytest.raises(ValueError, match="takes the batches of SequenceEpisodeReplayBuffer.sample_sequences"):
+        algo.learner_group.update(episodes=episodes)
+
+
 def test_target_critics_move_by_polyak_averaging(trained_soc):
     algo, before, _ = trained_soc
     learner_module = algo.learner_group._learner.module[DEFAULT_MODULE_ID]

@@ -22,6 +22,8 @@ from typing import Any
 import numpy as np
 from ray.rllib.algorithms.algorithm import Algorithm
 from ray.rllib.algorithms.algorithm_config import AlgorithmConfig, NotProvided
+from ray.rllib.connectors.connector_v2 import ConnectorV2
+from ray.rllib.connectors.learner import LearnerConnectorPipeline
 from ray.rllib.core import DEFAULT_MODULE_ID
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 from ray.rllib.execution.rollout_ops import synchronous_parallel_sample
@@ -54,6 +56,20 @@ OPTION_SELECTIONS = ("epsilon_greedy", "boltzmann")
 NUM_TRANSITIONS_TRAINED_LIFETIME = "num_transitions_trained_lifetime"
 REPLAY_RATIO = "replay_ratio"
 OPTION_STATS = "options"
+
+
+class RejectEpisodes(ConnectorV2):
+    """SOC's Learner trains on the sequence batches its replay buffer cuts, never on raw episodes.
+
+    Without it, RLlib's default learner pipeline would take episodes and fail
+    deep inside on SOC's recurrent state.
+    """
+
+    def __call__(self, **kwargs) -> Any:
+        raise ValueError(
+            "SOC's Learner takes the batches of SequenceEpisodeReplayBuffer.sample_sequences "
+            "(learner_group.update(batch=...)), not episodes"
+        )
 
 
 def replay_buffer_class(replay_buffer_config: dict[str, Any]) -> type[SequenceEpisodeReplayBuffer] | None:
@@ -299,6 +315,14 @@ class SOCConfig(AlgorithmConfig):
         from soc_rllib.algorithms.soc.soc_learner import SOCTorchLearner
 
         return SOCTorchLearner
+
+    @override(AlgorithmConfig)
+    def build_learner_connector(self, input_observation_space, input_action_space, device=None):
+        return LearnerConnectorPipeline(
+            connectors=[RejectEpisodes()],
+            input_observation_space=input_observation_space,
+            input_action_space=input_action_space,
+        )
 
 
 SAMPLE_TAG = "soc_sample"
