@@ -139,11 +139,16 @@ class TerminationNetwork(nn.Module):
     lives in the module state with the others. Output ``[N, T, O]``.
     """
 
-    def __init__(self, input_size: int, num_options: int, hidden_size: int = TERMINATION_HIDDEN) -> None:
+    def __init__(
+        self, input_size: int, num_options: int, hidden_size: int = TERMINATION_HIDDEN, bias_init: float | None = None
+    ) -> None:
         super().__init__()
         self.hidden_size = hidden_size
         self.lstm = GroupLSTMCell(1, input_size, hidden_size)
         self.heads = GroupLinear(num_options, hidden_size, 1)
+        if bias_init is not None:  # beta starts near sigmoid(bias_init) instead of near 0.5
+            with torch.no_grad():
+                self.heads.bias.fill_(bias_init)
 
     def initial_state(self) -> dict[str, torch.Tensor]:
         h, c = self.lstm.initial_state(1)

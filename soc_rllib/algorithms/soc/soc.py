@@ -51,6 +51,7 @@ logger = logging.getLogger(__name__)
 
 SHARING_MODES = ("JointP", "SepV", "SepComm")
 OPTION_SELECTIONS = ("epsilon_greedy", "boltzmann")
+OPTION_VALUES = ("max", "policy")
 
 # Keys of the result dict (under ``LEARNER_RESULTS`` / the top level).
 NUM_TRANSITIONS_TRAINED_LIFETIME = "num_transitions_trained_lifetime"
@@ -110,9 +111,13 @@ class SOCConfig(AlgorithmConfig):
         self.actor_lr = None
         self.critic_lr = None
         self.termination_lr = None
+        self.alpha_lr = None
         self.alpha = 1e-3
+        self.target_entropy = None
         self.tau = 0.005
         self.termination_margin = 0.0
+        self.termination_bias_init = None
+        self.option_value = "max"
         self.grad_clip = 10.0
         self.grad_clip_by = "global_norm"
         # Policy over options.
@@ -161,9 +166,13 @@ class SOCConfig(AlgorithmConfig):
         actor_lr: float | None = NotProvided,
         critic_lr: float | None = NotProvided,
         termination_lr: float | None = NotProvided,
+        alpha_lr: float | None = NotProvided,
         alpha: float = NotProvided,
+        target_entropy: float | str | None = NotProvided,
         tau: float = NotProvided,
         termination_margin: float = NotProvided,
+        termination_bias_init: float | None = NotProvided,
+        option_value: str = NotProvided,
         option_selection: str = NotProvided,
         option_epsilon: float = NotProvided,
         option_temperature: float = NotProvided,
@@ -188,11 +197,21 @@ class SOCConfig(AlgorithmConfig):
             sharing: ablations of thesis Fig. 5-9, any of "JointP" (one W^P row for
                 all options), "SepV" (a W^V per option), "SepComm" (communication
                 weights per option).
-            actor_lr, critic_lr, termination_lr: per-component learning rates;
-                None takes ``lr``.
-            alpha: entropy temperature of the intra-option policies.
+            actor_lr, critic_lr, termination_lr, alpha_lr: per-component learning
+                rates; None takes ``lr``.
+            alpha: entropy temperature of the intra-option policies (the initial
+                value when it is learned).
+            target_entropy: None keeps ``alpha`` fixed (thesis); a number (nats) or
+                "auto" learns one alpha per option so that each option's policy
+                entropy tracks it (SAC's automatic temperature; "auto" is half the
+                uniform policy's entropy for discrete actions, -dim(A) for continuous).
             tau: polyak coefficient of the target critics.
             termination_margin: xi of eq. 3.18, added to the termination advantage.
+            termination_bias_init: initial bias of beta's logits (None: PyTorch's
+                default init, beta near 0.5); e.g. -2 starts options near beta 0.12.
+            option_value: V_psi(s') in the intra-option target and the termination
+                advantage: "max" (eq. 3.13, the thesis) or "policy", the expectation
+                under the policy over options that acts (eq. 3.15's E over pi_Omega).
             option_selection: "epsilon_greedy" (thesis) or "boltzmann".
             option_epsilon: epsilon of the epsilon-greedy policy over options.
             option_temperature: temperature of the Boltzmann policy over options.
@@ -217,9 +236,13 @@ class SOCConfig(AlgorithmConfig):
             "actor_lr": actor_lr,
             "critic_lr": critic_lr,
             "termination_lr": termination_lr,
+            "alpha_lr": alpha_lr,
             "alpha": alpha,
+            "target_entropy": target_entropy,
             "tau": tau,
             "termination_margin": termination_margin,
+            "termination_bias_init": termination_bias_init,
+            "option_value": option_value,
             "option_selection": option_selection,
             "option_epsilon": option_epsilon,
             "option_temperature": option_temperature,
@@ -238,7 +261,7 @@ class SOCConfig(AlgorithmConfig):
         return self
 
     def component_lr(self, component: str) -> float:
-        """Learning rate of ``component`` ("actor", "critic" or "termination")."""
+        """Learning rate of ``component`` ("actor", "critic", "termination" or "alpha")."""
         specific = getattr(self, f"{component}_lr")
         return self.lr if specific is None else specific
 
@@ -265,6 +288,13 @@ class SOCConfig(AlgorithmConfig):
             fail(self, f"tau must be in (0, 1], got {self.tau!r}")
         if self.alpha < 0:
             fail(self, f"alpha must be >= 0, got {self.alpha!r}")
+        if self.target_entropy is not None:
+            if not (self.target_entropy == "auto" or isinstance(self.target_entropy, (int, float))):
+                fail(self, f"target_entropy must be None, 'auto' or a number of nats, got {self.target_entropy!r}")
+            if self.alpha <= 0:
+                fail(self, f"a learned alpha (target_entropy={self.target_entropy!r}) needs alpha > 0 to start from")
+        if self.option_value not in OPTION_VALUES:
+            fail(self, f"option_value must be one of {', '.join(OPTION_VALUES)}, got {self.option_value!r}")
         if self.replay_ratio <= 0:
             fail(self, f"replay_ratio must be > 0 (trained transitions per env step), got {self.replay_ratio!r}")
         if not 0 <= self.burn_in_length < self.sequence_length:
@@ -302,6 +332,9 @@ class SOCConfig(AlgorithmConfig):
             "option_selection": self.option_selection,
             "option_epsilon": self.option_epsilon,
             "option_temperature": self.option_temperature,
+            "alpha": self.alpha,
+            "target_entropy": self.target_entropy,
+            "termination_bias_init": self.termination_bias_init,
         }
 
     @override(AlgorithmConfig)

@@ -25,13 +25,121 @@ INTER_Q_LOSS = "inter_q_loss"
 INTRA_Q_LOSS = "intra_q_loss"
 POLICY_LOSS = "policy_loss"
 TERMINATION_LOSS = "termination_loss"
-COMPONENTS = ("critic", "actor", "termination")
+ALPHA_LOSS = "alpha_loss"
+LOSS_NAMES = (INTER_Q_LOSS, INTRA_Q_LOSS, POLICY_LOSS, TERMINATION_LOSS, ALPHA_LOSS)
+ALPHA = "alpha"
 
 
 def gather_last(values: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
     """``values[..., index]``: pick along the last axis, ``index`` broadcast to ``values.shape[:-1]``."""
     index = index.long().expand(values.shape[:-1])
     return values.gather(-1, index.unsqueeze(-1)).squeeze(-1)
+
+
+def option_value(q_psi: torch.Tensor, config) -> torch.Tensor:
+    """V_psi(s) of ``q_psi [*, O]``: the max (eq. 3.13) or the expectation under pi_Omega (eq. 3.15).
+
+    ``config.option_value == "policy"`` takes the expectation under the policy over
+    options that acts (epsilon-greedy or Boltzmann on the same values); there the
+    greedy option's advantage is positive, so its beta is pushed down.
+    """
+    if config.option_value == "max":
+        return losses.option_values(q_psi)
+    if config.option_selection == "boltzmann":
+        probs = losses.boltzmann_option_probs(q_psi, config.option_temperature)
+    else:
+        probs = losses.epsilon_greedy_option_probs(q_psi, config.option_epsilon)
+    return losses.option_values(q_psi, probs)
+
+
+def soc_loss_terms(module, config, batch: dict[str, Any], fwd_out: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """Every loss of thesis Algorithm 1 on one batch of sequences, with the tensors behind them.
+
+    Targets come from the target critics alone (trunks and heads, DESIGN 3);
+    the termination advantage from the online inter-option critics. With a
+    learned temperature, ``alpha_loss`` is SAC's automatic-entropy loss per option.
+    """
+    critics, target_critics = module.critics, module.target_critics
+    mask = batch[LOSS_MASK]
+    options, actions = batch[OPTIONS], batch[Columns.ACTIONS]
+    rewards, terminated = batch[Columns.REWARDS], batch[Columns.TERMINATEDS]
+    hidden, target_hidden = fwd_out[CRITIC_HIDDEN], fwd_out[TARGET_CRITIC_HIDDEN]  # [2, N, T+1, H]
+    alpha_per_option = module.alpha(config.alpha)  # [O]
+    alpha = alpha_per_option.detach()[options.long()]  # [N, T]
+
+    # Inter-option values at s_t and s_{t+1}: online and target twins [2, N, T+1, O].
+    q_psi = critics.inter_q(hidden)
+    q_psi_taken = gather_last(q_psi[:, :, :-1], options)  # [2, N, T]
+    q_psi_next_online = q_psi[:, :, 1:].min(dim=0).values.detach()  # [N, T, O]
+    with torch.no_grad():
+        q_psi_next_target = target_critics.inter_q(target_hidden[:, :, 1:]).min(dim=0).values
+
+    # beta(s_{t+1}, omega_t): the option in use at t, judged in the next state.
+    beta_next = gather_last(fwd_out[BETA_NEXT], options)
+
+    # Intra-option critics and the policy of the option in use.
+    if module.discrete:
+        q_phi = gather_last(critics.intra_q_discrete(hidden[:, :, :-1]).transpose(-1, -2), options.unsqueeze(-1))
+        with torch.no_grad():
+            q_phi_target = gather_last(
+                target_critics.intra_q_discrete(target_hidden[:, :, :-1]).transpose(-1, -2), options.unsqueeze(-1)
+            )  # [2, N, T, A]
+        log_pi = torch.log_softmax(fwd_out[POLICY_OUT], dim=-1)
+        pi = log_pi.exp()
+        q_phi_taken = gather_last(q_phi, actions)
+        inter_target = losses.inter_q_target_discrete(pi, log_pi, q_phi_target.min(dim=0).values, alpha.unsqueeze(-1))
+        policy_loss = losses.intra_option_policy_loss_discrete(
+            pi, log_pi, q_phi.min(dim=0).values, alpha.unsqueeze(-1), mask
+        )
+        entropy = -(pi * log_pi).sum(-1)
+        expected_log_pi = -entropy
+    else:
+        sampled, log_pi_sampled = module.squashed_gaussian_sample(fwd_out[POLICY_OUT])
+        q_phi_taken = gather_last(critics.intra_q_continuous(hidden[:, :, :-1], actions), options)
+        with torch.no_grad():
+            q_target_sampled = gather_last(
+                target_critics.intra_q_continuous(target_hidden[:, :, :-1], sampled), options
+            )
+        q_frozen_sampled = gather_last(critics.intra_q_continuous(hidden[:, :, :-1], sampled, frozen=True), options)
+        inter_target = losses.inter_q_target_continuous(log_pi_sampled, q_target_sampled.min(dim=0).values, alpha)
+        policy_loss = losses.intra_option_policy_loss_continuous(
+            log_pi_sampled, q_frozen_sampled.min(dim=0).values, alpha, mask
+        )
+        entropy = -log_pi_sampled
+        expected_log_pi = log_pi_sampled
+
+    intra_target = losses.intra_q_target(
+        rewards,
+        terminated,
+        config.gamma,
+        beta_next.detach(),
+        gather_last(q_psi_next_target, options),
+        option_value(q_psi_next_target, config),
+    )
+    terms = {
+        INTER_Q_LOSS: losses.inter_q_loss(tuple(q_psi_taken), inter_target, mask),
+        INTRA_Q_LOSS: losses.intra_q_loss(tuple(q_phi_taken), intra_target, mask),
+        POLICY_LOSS: policy_loss,
+        TERMINATION_LOSS: losses.termination_loss(
+            beta_next,
+            gather_last(q_psi_next_online, options),
+            option_value(q_psi_next_online, config),
+            terminated,
+            config.termination_margin,
+            mask,
+        ),
+        "inter_target": inter_target,
+        "intra_target": intra_target,
+        "q_psi_taken": q_psi_taken,
+        "q_phi_taken": q_phi_taken,
+        "entropy": entropy,
+        "beta_next": beta_next,
+        "alpha_per_option": alpha_per_option.detach(),
+    }
+    if module.learns_alpha:
+        log_alpha = module.temperature.log_alpha[options.long()]
+        terms[ALPHA_LOSS] = losses.alpha_loss(log_alpha, expected_log_pi, module.target_entropy, mask)
+    return terms
 
 
 class SOCTorchLearner(TorchLearner):
@@ -48,7 +156,10 @@ class SOCTorchLearner(TorchLearner):
     @override(TorchLearner)
     def configure_optimizers_for_module(self, module_id: str, config=None) -> None:
         module = self._module[module_id]
-        for component, network in zip(COMPONENTS, (module.critics, module.policy, module.termination)):
+        networks = {"critic": module.critics, "actor": module.policy, "termination": module.termination}
+        if module.learns_alpha:
+            networks["alpha"] = module.temperature
+        for component, network in networks.items():
             params = self.get_parameters(network)
             self.register_optimizer(
                 module_id=module_id,
@@ -63,80 +174,20 @@ class SOCTorchLearner(TorchLearner):
         self, *, module_id: str, config, batch: dict[str, Any], fwd_out: dict[str, torch.Tensor]
     ) -> torch.Tensor:
         module = self._module[module_id].unwrapped()
-        critics = module.critics
+        terms = soc_loss_terms(module, config, batch, fwd_out)
         mask = batch[LOSS_MASK]
-        options, actions = batch[OPTIONS], batch[Columns.ACTIONS]
-        rewards, terminated = batch[Columns.REWARDS], batch[Columns.TERMINATEDS]
-        hidden, target_hidden = fwd_out[CRITIC_HIDDEN], fwd_out[TARGET_CRITIC_HIDDEN]  # [4, N, T+1, H]
-        alpha = config.alpha
-
-        # Inter-option values at s_t and s_{t+1}: online and target twins [2, N, T+1, O].
-        q_psi = critics.inter_q(hidden)
-        q_psi_target = critics.inter_q(target_hidden)
-        q_psi_taken = gather_last(q_psi[:, :, :-1], options)  # [2, N, T]
-        q_psi_next_online = q_psi[:, :, 1:].min(dim=0).values.detach()  # [N, T, O]
-        q_psi_next_target = q_psi_target[:, :, 1:].min(dim=0).values
-
-        # beta(s_{t+1}, omega_t): the option in use at t, judged in the next state.
-        beta_next = gather_last(fwd_out[BETA_NEXT], options)
-
-        # Intra-option critics and the policy of the option in use.
-        if module.discrete:
-            q_phi = gather_last(critics.intra_q_discrete(hidden[:, :, :-1]).transpose(-1, -2), options.unsqueeze(-1))
-            q_phi_target = gather_last(
-                critics.intra_q_discrete(target_hidden[:, :, :-1]).transpose(-1, -2), options.unsqueeze(-1)
-            )  # [2, N, T, A]
-            log_pi = torch.log_softmax(fwd_out[POLICY_OUT], dim=-1)
-            pi = log_pi.exp()
-            q_phi_taken = gather_last(q_phi, actions)
-            inter_target = losses.inter_q_target_discrete(pi, log_pi, q_phi_target.min(dim=0).values, alpha)
-            policy_loss = losses.intra_option_policy_loss_discrete(pi, log_pi, q_phi.min(dim=0).values, alpha, mask)
-            entropy = -(pi * log_pi).sum(-1)
-        else:
-            sampled, log_pi_sampled = module.squashed_gaussian_sample(fwd_out[POLICY_OUT])
-            q_phi_taken = gather_last(critics.intra_q_continuous(hidden[:, :, :-1], actions), options)
-            q_target_sampled = gather_last(critics.intra_q_continuous(target_hidden[:, :, :-1], sampled), options)
-            q_frozen_sampled = gather_last(critics.intra_q_continuous(hidden[:, :, :-1], sampled, frozen=True), options)
-            inter_target = losses.inter_q_target_continuous(log_pi_sampled, q_target_sampled.min(dim=0).values, alpha)
-            policy_loss = losses.intra_option_policy_loss_continuous(
-                log_pi_sampled, q_frozen_sampled.min(dim=0).values, alpha, mask
-            )
-            entropy = -log_pi_sampled
-
-        inter_q_loss = losses.inter_q_loss(tuple(q_psi_taken), inter_target, mask)
-        intra_target = losses.intra_q_target(
-            rewards,
-            terminated,
-            config.gamma,
-            beta_next.detach(),
-            gather_last(q_psi_next_target, options),
-            losses.option_values(q_psi_next_target),
-        )
-        intra_q_loss = losses.intra_q_loss(tuple(q_phi_taken), intra_target, mask)
-        termination_loss = losses.termination_loss(
-            beta_next,
-            gather_last(q_psi_next_online, options),
-            losses.option_values(q_psi_next_online),
-            terminated,
-            config.termination_margin,
-            mask,
-        )
-
-        self.metrics.log_dict(
+        metrics = {name: terms[name] for name in LOSS_NAMES if name in terms}
+        metrics.update(
             {
-                INTER_Q_LOSS: inter_q_loss,
-                INTRA_Q_LOSS: intra_q_loss,
-                POLICY_LOSS: policy_loss,
-                TERMINATION_LOSS: termination_loss,
-                "mean_inter_q": losses.masked_mean(q_psi_taken[0].detach(), mask),
-                "mean_intra_q": losses.masked_mean(q_phi_taken[0].detach(), mask),
-                "policy_entropy": losses.masked_mean(entropy.detach(), mask),
-                "mean_beta": losses.masked_mean(beta_next.detach(), mask),
-            },
-            key=module_id,
-            window=1,
+                "mean_inter_q": losses.masked_mean(terms["q_psi_taken"][0].detach(), mask),
+                "mean_intra_q": losses.masked_mean(terms["q_phi_taken"][0].detach(), mask),
+                "policy_entropy": losses.masked_mean(terms["entropy"].detach(), mask),
+                "mean_beta": losses.masked_mean(terms["beta_next"].detach(), mask),
+                ALPHA: terms["alpha_per_option"].mean(),
+            }
         )
-        return inter_q_loss + intra_q_loss + policy_loss + termination_loss
+        self.metrics.log_dict(metrics, key=module_id, window=1)
+        return sum(terms[name] for name in LOSS_NAMES if name in terms)
 
     @override(TorchLearner)
     def after_gradient_based_update(self, *, timesteps: dict[str, Any]) -> None:

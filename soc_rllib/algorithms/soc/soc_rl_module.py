@@ -16,6 +16,7 @@ fired, which the replay keeps with every step.
 from __future__ import annotations
 
 import copy
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -43,6 +44,31 @@ BETA_NEXT = "beta_next"
 
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
 NO_OPTION = -1
+# target_entropy="auto", discrete actions: this fraction of the uniform policy's entropy log |A|.
+AUTO_ENTROPY_FRACTION = 0.5
+
+
+def resolve_target_entropy(setting: float | str | None, action_space: gym.Space) -> float | None:
+    """The target entropy in nats of a learned temperature, or None for a fixed alpha.
+
+    ``"auto"``: ``AUTO_ENTROPY_FRACTION * log |A|`` for discrete actions, ``-dim(A)``
+    for continuous ones (SAC's choice).
+    """
+    if setting is None:
+        return None
+    if setting == "auto":
+        if isinstance(action_space, gym.spaces.Discrete):
+            return AUTO_ENTROPY_FRACTION * math.log(int(action_space.n))
+        return -float(action_space.shape[0])
+    return float(setting)
+
+
+class EntropyTemperature(torch.nn.Module):
+    """A learned alpha per option, as log alpha (SAC's automatic entropy tuning)."""
+
+    def __init__(self, num_options: int, initial_alpha: float) -> None:
+        super().__init__()
+        self.log_alpha = torch.nn.Parameter(torch.full((num_options,), math.log(initial_alpha)))
 
 
 class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
@@ -74,7 +100,22 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
             value_size=cfg["value_size"],
             sharing=tuple(cfg.get("sharing", ())),
         )
-        self.termination = TerminationNetwork(self.policy.termination_input_size, self.num_options)
+        self.termination = TerminationNetwork(
+            self.policy.termination_input_size, self.num_options, bias_init=cfg.get("termination_bias_init")
+        )
+        self.target_entropy = resolve_target_entropy(cfg.get("target_entropy"), self.action_space)
+        if self.learns_alpha:
+            self.temperature = EntropyTemperature(self.num_options, cfg["alpha"])
+
+    @property
+    def learns_alpha(self) -> bool:
+        return self.target_entropy is not None
+
+    def alpha(self, fixed: float) -> torch.Tensor:
+        """The entropy temperature of each option ``[O]``: learned, or ``fixed`` for all."""
+        if self.learns_alpha:
+            return self.temperature.log_alpha.exp()
+        return torch.full((self.num_options,), float(fixed), device=self.termination.heads.bias.device)
 
     # ------------------------------------------------------------------ state
 
@@ -210,6 +251,11 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
         }
 
     # ------------------------------------------------------------------ targets
+
+    @property
+    def target_critics(self) -> RecurrentCriticEnsemble:
+        """The polyak-averaged copy of every critic, trunks and heads (built by the Learner)."""
+        return self._target_critics
 
     @override(TargetNetworkAPI)
     def make_target_networks(self) -> None:

@@ -1,0 +1,144 @@
+"""SOC's Learner wiring: targets from the target critics alone, V_psi modes, the learned temperature."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+from ray.rllib.core.columns import Columns
+from test_soc_module import MINIGRID, batched_initial_state, build_module
+
+from soc_rllib import OCConfig, SOCConfig
+from soc_rllib.algorithms.soc.sequence_replay import LOSS_MASK, OPTIONS
+from soc_rllib.algorithms.soc.soc_learner import ALPHA_LOSS, POLICY_LOSS, option_value, soc_loss_terms
+
+N, T = 4, 6
+
+
+def random_batch(module, seed: int = 0) -> dict:
+    generator = torch.Generator().manual_seed(seed)
+    obs_shape = module.observation_space.shape
+    return {
+        Columns.OBS: torch.randint(0, 11, (N, T + 1, *obs_shape), generator=generator, dtype=torch.uint8),
+        Columns.ACTIONS: torch.randint(0, module.action_space.n, (N, T), generator=generator),
+        Columns.REWARDS: torch.rand(N, T, generator=generator),
+        Columns.TERMINATEDS: torch.zeros(N, T, dtype=torch.bool),
+        OPTIONS: torch.randint(0, module.num_options, (N, T), generator=generator),
+        LOSS_MASK: torch.ones(N, T, dtype=torch.bool),
+        Columns.STATE_IN: batched_initial_state(module, N),
+    }
+
+
+def learner_module(config):
+    module = build_module(type(config), MINIGRID, **{k: getattr(config, k) for k in TRAINING_KEYS})
+    module.make_target_networks()
+    return module
+
+
+TRAINING_KEYS = ("target_entropy", "alpha", "option_value", "termination_bias_init")
+
+
+def terms_of(module, config, batch):
+    return soc_loss_terms(module, config, batch, module.forward_train(batch))
+
+
+def perturb_heads(critics) -> None:
+    with torch.no_grad():
+        for head in (critics.inter_head, critics.intra_head):
+            head.weight.add_(0.5)
+            head.bias.add_(0.5)
+
+
+@pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])
+def test_targets_come_from_the_target_critics_heads_and_trunks_alone(config_cls):
+    config = config_cls().environment(MINIGRID)
+    module = learner_module(config)
+    batch = random_batch(module)
+    before = terms_of(module, config, batch)
+
+    perturb_heads(module.critics)  # the online heads: the targets must not move
+    online_moved = terms_of(module, config, batch)
+    for name in ("inter_target", "intra_target"):
+        torch.testing.assert_close(online_moved[name], before[name], rtol=0, atol=0)
+    assert not torch.equal(online_moved["q_psi_taken"], before["q_psi_taken"]), "the online critic did move"
+
+    perturb_heads(module.target_critics)  # the target heads: both targets must move
+    target_moved = terms_of(module, config, batch)
+    for name in ("inter_target", "intra_target"):
+        assert (target_moved[name] - before[name]).abs().max() > 1e-3, name
+
+
+def test_option_value_max_and_the_expectation_under_the_policy_over_options_by_hand():
+    q = torch.tensor([[1.0, 2.0, 4.0]])
+    greedy = SOCConfig().training(option_value="max")
+    assert option_value(q, greedy).item() == pytest.approx(4.0)
+    epsilon = SOCConfig().training(option_value="policy", option_epsilon=0.3)
+    # (1 - 0.3) * 4 + 0.3 * (1 + 2 + 4) / 3
+    assert option_value(q, epsilon).item() == pytest.approx(3.5)
+    boltzmann = SOCConfig().training(option_value="policy", option_selection="boltzmann", option_temperature=2.0)
+    weights = torch.softmax(q / 2.0, dim=-1)
+    assert option_value(q, boltzmann).item() == pytest.approx(float((weights * q).sum()))
+    # Under the policy, the greedy option's termination advantage is positive: beta is pushed down.
+    assert q[0, 2] - option_value(q, epsilon) > 0
+
+
+def test_learned_alpha_has_its_own_loss_and_scales_the_policy_loss():
+    config = SOCConfig().environment(MINIGRID).training(target_entropy=0.1, alpha=0.05)
+    module = learner_module(config)
+    assert module.learns_alpha and module.target_entropy == pytest.approx(0.1)
+    with torch.no_grad():
+        module.temperature.log_alpha.copy_(torch.log(torch.tensor([0.05, 0.2, 1.0])))
+    batch = random_batch(module)
+    terms = terms_of(module, config, batch)
+
+    # A near-uniform fresh policy has entropy ~log 7 > 0.1 nats: descent must lower every used alpha.
+    module.zero_grad()
+    terms[ALPHA_LOSS].backward(retain_graph=True)
+    used = batch[OPTIONS].unique()
+    assert (module.temperature.log_alpha.grad[used] > 0).all()
+    assert all(p.grad is None or not p.grad.any() for p in module.policy.parameters()), "alpha loss trains alpha only"
+
+    # The policy loss weighs each step's log pi by its own option's alpha, as a constant.
+    module.zero_grad()
+    terms[POLICY_LOSS].backward()
+    assert module.temperature.log_alpha.grad is None or not module.temperature.log_alpha.grad.any()
+    fwd = module.forward_train(batch)
+    log_pi = torch.log_softmax(fwd["policy_out"], dim=-1)
+    alpha = torch.tensor([0.05, 0.2, 1.0])[batch[OPTIONS]].unsqueeze(-1)
+    q_phi = module.critics.intra_q_discrete(fwd["critic_hidden"][:, :, :-1]).min(dim=0).values
+    q_phi = q_phi.gather(-2, batch[OPTIONS][..., None, None].expand(N, T, 1, q_phi.shape[-1])).squeeze(-2)
+    by_hand = (log_pi.exp() * (alpha * log_pi - q_phi)).sum(-1).mean()
+    assert terms[POLICY_LOSS].item() == pytest.approx(by_hand.item(), rel=1e-5)
+
+
+def test_auto_target_entropy_and_fixed_alpha():
+    auto = learner_module(SOCConfig().environment(MINIGRID).training(target_entropy="auto"))
+    assert auto.target_entropy == pytest.approx(0.5 * math.log(7))
+    assert torch.allclose(auto.alpha(0.0), torch.full((3,), 1e-3))  # starts from the config's alpha
+    fixed = learner_module(SOCConfig().environment(MINIGRID).training(alpha=0.02))
+    assert not fixed.learns_alpha and not hasattr(fixed, "temperature")
+    assert torch.equal(fixed.alpha(0.02), torch.full((3,), 0.02))
+    assert ALPHA_LOSS not in terms_of(fixed, SOCConfig().environment(MINIGRID), random_batch(fixed))
+
+
+def test_termination_bias_init_sets_the_initial_beta():
+    config = SOCConfig().environment(MINIGRID)
+    low = learner_module(config.copy().training(termination_bias_init=-3.0))
+    default = learner_module(config)
+    batch = random_batch(low)
+    assert terms_of(low, config, batch)["beta_next"].mean() < 0.1  # sigmoid(-3) = 0.047, plus the weights' part
+    assert 0.3 < terms_of(default, config, batch)["beta_next"].mean() < 0.7
+
+
+@pytest.mark.parametrize(
+    "training, message",
+    [
+        ({"option_value": "mean"}, "option_value must be one of max, policy"),
+        ({"target_entropy": "high"}, "target_entropy must be None, 'auto' or a number"),
+        ({"target_entropy": "auto", "alpha": 0.0}, "needs alpha > 0"),
+    ],
+)
+def test_validate_rejects_bad_temperature_and_value_settings(training, message):
+    with pytest.raises(ValueError, match=message):
+        SOCConfig().environment(MINIGRID).training(**training).validate()
