@@ -137,13 +137,26 @@ def test_moving_bandits_redraws_goals_across_seeds_and_episodes_and_repeats_for_
     assert len(true_goals) > 1
 
 
-def test_moving_bandits_goals_are_separated_from_each_other_and_the_start():
-    env = MovingBanditsEnv(num_goals=25)
+@pytest.mark.parametrize("agent_start", ["centre", "random"])
+def test_moving_bandits_goals_are_separated_from_each_other_and_the_start(agent_start):
+    env = MovingBanditsEnv(num_goals=25, agent_start=agent_start)
     for seed in range(5):
         env.reset(seed=seed)
         points = np.vstack([env._agent, env._goals])
         distances = np.linalg.norm(points[:, None] - points[None], axis=-1)
         assert distances[~np.eye(len(points), dtype=bool)].min() >= env.goal_radius
+
+
+def test_moving_bandits_starts_at_the_centre_as_the_thesis_implementation_unless_asked():
+    """rl-msol (the thesis's source): start (200, 200) of 400, success within 50, steps of 20."""
+    env = MovingBanditsEnv(num_goals=5)
+    assert (env.goal_radius, env.step_size) == (0.125, 0.05)
+    starts = [env.reset(seed=seed)[0][:2] for seed in range(5)]
+    np.testing.assert_array_equal(np.stack(starts), np.full((5, 2), 0.5, dtype=np.float32))
+    random_starts = np.stack([MovingBanditsEnv(agent_start="random").reset(seed=s)[0][:2] for s in range(5)])
+    assert len({tuple(p) for p in random_starts}) == 5
+    with pytest.raises(ValueError, match="agent_start must be one of centre, random"):
+        MovingBanditsEnv(agent_start="corner")
 
 
 def _place_target_near_fingertip(env: SparseReacherEnv, offset: float) -> None:
@@ -187,7 +200,7 @@ def test_every_minigrid_id_and_our_envs_are_listed():
         (MOVING_BANDITS, {"num_goal": 5}, "'num_goal'.*allowed keys: num_goals, max_steps"),
         (MOVING_BANDITS, {"num_goals": 1}, "num_goals must be an integer >= 2"),
         (MOVING_BANDITS, {"num_goals": 2.5}, "num_goals must be an integer >= 2"),
-        (MOVING_BANDITS, {"num_goals": 200}, "num_goals=200 with goal_radius=0.1 does not fit"),
+        (MOVING_BANDITS, {"num_goals": 200}, "num_goals=200 with goal_radius=0.125 does not fit"),
         (MOVING_BANDITS, {"goal_radius": -0.1}, "goal_radius must be in"),
         (MOVING_BANDITS, {"step_size": 0}, "step_size must be in"),
         (MOVING_BANDITS, {"max_steps": 0}, "'max_steps'.*integer >= 1"),
