@@ -10,7 +10,7 @@ from ray.rllib.core.columns import Columns
 from test_soc_module import MINIGRID, batched_initial_state, build_module
 
 from soc_rllib import OCConfig, SOCConfig
-from soc_rllib.algorithms.soc.sequence_replay import LOSS_MASK, OPTIONS
+from soc_rllib.algorithms.soc.sequence_replay import LOSS_MASK, OPTIONS, SEQUENCE_LENGTHS
 from soc_rllib.algorithms.soc.soc_learner import ALPHA_LOSS, POLICY_LOSS, option_value, soc_loss_terms
 
 N, T = 4, 6
@@ -137,8 +137,23 @@ def test_termination_bias_init_sets_the_initial_beta():
         ({"option_value": "mean"}, "option_value must be one of max, policy"),
         ({"target_entropy": "high"}, "target_entropy must be None, 'auto' or a number"),
         ({"target_entropy": "auto", "alpha": 0.0}, "needs alpha > 0"),
+        ({"td_lambda": 1.5}, r"td_lambda must be in \[0, 1\]"),
     ],
 )
 def test_validate_rejects_bad_temperature_and_value_settings(training, message):
     with pytest.raises(ValueError, match=message):
         SOCConfig().environment(MINIGRID).training(**training).validate()
+
+
+def test_td_lambda_zero_is_the_thesis_target_and_lambda_carries_later_rewards_back():
+    config = SOCConfig().environment(MINIGRID)
+    module = learner_module(config)
+    batch = random_batch(module)
+    batch[SEQUENCE_LENGTHS] = torch.full((N,), T)
+    batch[Columns.REWARDS] = torch.zeros(N, T)
+    batch[Columns.REWARDS][:, -1] = 1.0  # a reward at the last step only
+    one_step = terms_of(module, config, batch)["intra_target"]
+    lam = terms_of(module, config.copy().training(td_lambda=0.9), batch)["intra_target"]
+    # The last step bootstraps from U alone either way; earlier steps see the reward only with lambda > 0.
+    torch.testing.assert_close(lam[:, -1], one_step[:, -1])
+    assert (lam[:, :-1] - one_step[:, :-1]).min() > 0.9 ** (T - 1) * 0.9 ** (T - 1) * 0.5

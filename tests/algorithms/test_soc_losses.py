@@ -507,3 +507,46 @@ def test_call_and_return_batched_over_time():
     new = T([[3, 3], [2, 2]])
     start = T([[False, False], [True, False]])
     assert L.call_and_return_option(prev, fired, new, start).tolist() == [[0, 3], [2, 1]]
+
+
+# --------------------------------------------------------------------------- #
+# Q(lambda) targets along sequences
+# --------------------------------------------------------------------------- #
+
+
+def _lambda_inputs():
+    reward = torch.tensor([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
+    terminated = torch.tensor([[False, False, True], [False, False, False]])
+    u_next = torch.tensor([[0.5, 0.6, 0.9], [0.2, 0.3, 0.4]])
+    valid = torch.tensor([[True, True, True], [True, True, False]])  # row 1: last step is padding
+    return reward, terminated, u_next, valid
+
+
+def test_lambda_returns_zero_is_the_one_step_target():
+    reward, terminated, u_next, valid = _lambda_inputs()
+    bonus = torch.full_like(reward, 0.3)  # unused when lambda is 0
+    one_step = L.intra_q_target(reward, terminated, 0.9, torch.zeros_like(reward), u_next, u_next)
+    torch.testing.assert_close(L.lambda_returns(reward, terminated, 0.9, u_next, bonus, valid, 0.0), one_step)
+
+
+def test_lambda_returns_by_hand_termination_padding_and_soft_bonus():
+    reward, terminated, u_next, valid = _lambda_inputs()
+    bonus = torch.tensor([[0.1, 0.2, 0.0], [0.05, 0.0, 0.0]])  # b at index t belongs to step t+1
+    returns = L.lambda_returns(reward, terminated, 0.9, u_next, bonus, valid, 0.5)
+    # Row 0: G2 = 1 (terminated); G1 = 0.9 (0.5 * 0.9 + 0.5 (1 + 0.2)); G0 = 0.9 (0.5 * 0.5 + 0.5 (G1 + 0.1)).
+    g1 = 0.9 * (0.5 * 0.6 + 0.5 * (1.0 + 0.2))
+    g0 = 0.9 * (0.5 * 0.5 + 0.5 * (g1 + 0.1))
+    # Row 1: step 2 is padding, so G1 bootstraps from U alone: 1 + 0.9 * 0.3.
+    h1 = 1.0 + 0.9 * 0.3
+    h0 = 0.9 * (0.5 * 0.2 + 0.5 * (h1 + 0.05))
+    expected = torch.tensor([[g0, g1, 1.0], [h0, h1, 0.0 + 0.9 * 0.4]])
+    torch.testing.assert_close(returns, expected)
+
+
+def test_lambda_returns_one_is_the_discounted_sum_to_the_sequence_end():
+    reward, terminated, u_next, valid = _lambda_inputs()
+    returns = L.lambda_returns(reward, terminated, 0.9, u_next, torch.zeros_like(reward), valid, 1.0)
+    torch.testing.assert_close(returns[0], torch.tensor([0.81, 0.9, 1.0]))
+    torch.testing.assert_close(returns[1, :2], torch.tensor([0.9 * (1 + 0.9 * 0.3), 1 + 0.9 * 0.3]))
+    with pytest.raises(ValueError, match=r"`lam` must be in \[0, 1\]"):
+        L.lambda_returns(reward, terminated, 0.9, u_next, torch.zeros_like(reward), valid, 1.5)

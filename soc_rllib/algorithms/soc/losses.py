@@ -46,6 +46,7 @@ __all__ = [
     "intra_option_policy_loss_discrete",
     "intra_q_loss",
     "intra_q_target",
+    "lambda_returns",
     "masked_mean",
     "option_values",
     "polyak_update",
@@ -231,6 +232,60 @@ def intra_q_target(
         u_next = (1.0 - beta_next) * q_psi_target_next_current_option + beta_next * v_psi_next
         y = reward + gamma * _not_terminated(terminated, reward) * u_next
     return y.detach()
+
+
+def lambda_returns(
+    reward: Tensor,
+    terminated: Tensor,
+    gamma: float,
+    u_next: Tensor,
+    soft_bonus_next: Tensor,
+    valid: Tensor,
+    lam: float,
+) -> Tensor:
+    """Peng's Q(lambda) targets of the intra-option critics along replayed sequences (not in the thesis).
+
+    ``G_t = r_t + gamma (1 - terminated_t) [(1 - lam_t) U(s_{t+1}, omega_t) + lam_t (G_{t+1} + b_{t+1})]``
+
+    with ``lam_t = lam`` while step t+1 is in the sequence and 0 at its last
+    step, which bootstraps from U alone; ``b_{t+1}`` is the soft value's entropy
+    term at step t+1 (``alpha H(pi(. | s_{t+1}, omega_{t+1}))``), so that the
+    continuation estimates the same soft Q_psi that U does. ``lam = 0`` is the
+    one-step target of :func:`intra_q_target` (eq. 3.15); larger ``lam`` carries a
+    sparse reward back along the sequence in one update instead of one step per
+    target-network lag, at the cost of an uncorrected bias towards the behaviour
+    policy's returns (as in R2D2's n-step targets).
+
+    Args:
+        reward: r_t, ``[B, T]``.
+        terminated: environment termination after step t, ``[B, T]``.
+        gamma: discount.
+        u_next: U(s_{t+1}, omega_t) of eq. 3.12, ``[B, T]``.
+        soft_bonus_next: ``b_{t+1}`` at index t (the last column is not used), ``[B, T]``.
+        valid: bool, step t is part of the sequence (not padding), ``[B, T]``.
+        lam: lambda in ``[0, 1]``.
+
+    Returns:
+        G, ``[B, T]``, detached.
+    """
+    if not 0.0 <= lam <= 1.0:
+        raise ValueError(f"`lam` must be in [0, 1], got {lam}.")
+    for name, value in (("terminated", terminated), ("u_next", u_next), ("soft_bonus_next", soft_bonus_next)):
+        _check_same_shape(name, value, "reward", reward)
+    _check_same_shape("valid", valid, "reward", reward)
+    with torch.no_grad():
+        continues = _not_terminated(terminated, reward)
+        next_valid = torch.zeros_like(valid)
+        next_valid[:, :-1] = valid[:, 1:]
+        lam_t = lam * next_valid.to(reward.dtype)
+        returns = torch.zeros_like(reward)
+        following = torch.zeros_like(reward[:, 0])  # G_{t+1} + b_{t+1}
+        for t in range(reward.shape[1] - 1, -1, -1):
+            blend = (1.0 - lam_t[:, t]) * u_next[:, t] + lam_t[:, t] * following
+            returns[:, t] = reward[:, t] + gamma * continues[:, t] * blend
+            if t > 0:
+                following = returns[:, t] + soft_bonus_next[:, t - 1]
+    return returns.detach()
 
 
 def intra_q_loss(q_phi_taken: Sequence[Tensor], target: Tensor, mask: Tensor | None = None) -> Tensor:

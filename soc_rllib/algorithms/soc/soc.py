@@ -118,6 +118,7 @@ class SOCConfig(AlgorithmConfig):
         self.termination_margin = 0.0
         self.termination_bias_init = None
         self.option_value = "max"
+        self.td_lambda = 0.0
         self.grad_clip = 10.0
         self.grad_clip_by = "global_norm"
         # Policy over options.
@@ -173,6 +174,7 @@ class SOCConfig(AlgorithmConfig):
         termination_margin: float = NotProvided,
         termination_bias_init: float | None = NotProvided,
         option_value: str = NotProvided,
+        td_lambda: float = NotProvided,
         option_selection: str = NotProvided,
         option_epsilon: float = NotProvided,
         option_temperature: float = NotProvided,
@@ -212,6 +214,9 @@ class SOCConfig(AlgorithmConfig):
             option_value: V_psi(s') in the intra-option target and the termination
                 advantage: "max" (eq. 3.13, the thesis) or "policy", the expectation
                 under the policy over options that acts (eq. 3.15's E over pi_Omega).
+            td_lambda: lambda of the intra-option critics' targets along each replayed
+                sequence (Peng's Q(lambda)): 0 is the thesis's one-step target (eq.
+                3.15); larger values carry sparse rewards back faster.
             option_selection: "epsilon_greedy" (thesis) or "boltzmann".
             option_epsilon: epsilon of the epsilon-greedy policy over options.
             option_temperature: temperature of the Boltzmann policy over options.
@@ -243,6 +248,7 @@ class SOCConfig(AlgorithmConfig):
             "termination_margin": termination_margin,
             "termination_bias_init": termination_bias_init,
             "option_value": option_value,
+            "td_lambda": td_lambda,
             "option_selection": option_selection,
             "option_epsilon": option_epsilon,
             "option_temperature": option_temperature,
@@ -293,6 +299,8 @@ class SOCConfig(AlgorithmConfig):
                 fail(self, f"target_entropy must be None, 'auto' or a number of nats, got {self.target_entropy!r}")
             if self.alpha <= 0:
                 fail(self, f"a learned alpha (target_entropy={self.target_entropy!r}) needs alpha > 0 to start from")
+        if not 0.0 <= self.td_lambda <= 1.0:
+            fail(self, f"td_lambda must be in [0, 1], got {self.td_lambda!r}")
         if self.option_value not in OPTION_VALUES:
             fail(self, f"option_value must be one of {', '.join(OPTION_VALUES)}, got {self.option_value!r}")
         if self.replay_ratio <= 0:

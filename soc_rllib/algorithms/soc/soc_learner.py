@@ -17,7 +17,7 @@ from ray.rllib.core.rl_module.apis import TargetNetworkAPI
 from ray.rllib.utils.annotations import override
 
 from soc_rllib.algorithms.soc import losses
-from soc_rllib.algorithms.soc.sequence_replay import LOSS_MASK, OPTIONS
+from soc_rllib.algorithms.soc.sequence_replay import LOSS_MASK, OPTIONS, SEQUENCE_LENGTHS
 from soc_rllib.algorithms.soc.soc_rl_module import BETA_NEXT, CRITIC_HIDDEN, POLICY_OUT, TARGET_CRITIC_HIDDEN
 from soc_rllib.algorithms.threads import use_learner_threads
 
@@ -108,14 +108,25 @@ def soc_loss_terms(module, config, batch: dict[str, Any], fwd_out: dict[str, tor
         entropy = -log_pi_sampled
         expected_log_pi = log_pi_sampled
 
-    intra_target = losses.intra_q_target(
-        rewards,
-        terminated,
-        config.gamma,
-        beta_next.detach(),
-        gather_last(q_psi_next_target, options),
-        option_value(q_psi_next_target, config),
-    )
+    if config.td_lambda == 0.0:
+        intra_target = losses.intra_q_target(
+            rewards,
+            terminated,
+            config.gamma,
+            beta_next.detach(),
+            gather_last(q_psi_next_target, options),
+            option_value(q_psi_next_target, config),
+        )
+    else:
+        beta = beta_next.detach()
+        u_next = (1.0 - beta) * gather_last(q_psi_next_target, options) + beta * option_value(q_psi_next_target, config)
+        soft_bonus = (alpha * entropy).detach()
+        soft_bonus_next = torch.cat([soft_bonus[:, 1:], torch.zeros_like(soft_bonus[:, :1])], dim=1)
+        steps = torch.arange(rewards.shape[1], device=rewards.device)
+        valid = steps < batch[SEQUENCE_LENGTHS].unsqueeze(-1)
+        intra_target = losses.lambda_returns(
+            rewards, terminated, config.gamma, u_next, soft_bonus_next, valid, config.td_lambda
+        )
     terms = {
         INTER_Q_LOSS: losses.inter_q_loss(tuple(q_psi_taken), inter_target, mask),
         INTRA_Q_LOSS: losses.intra_q_loss(tuple(q_phi_taken), intra_target, mask),
