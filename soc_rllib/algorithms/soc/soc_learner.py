@@ -132,6 +132,7 @@ class SOCTorchLearner(TorchLearner):
                 "mean_intra_q": losses.masked_mean(q_phi_taken[0].detach(), mask),
                 "policy_entropy": losses.masked_mean(entropy.detach(), mask),
                 "mean_beta": losses.masked_mean(beta_next.detach(), mask),
+                "alpha": float(alpha),
             },
             key=module_id,
             window=1,
