@@ -2,8 +2,8 @@
 
 Each trial is the function trainable ``train_trial``: it builds the trial's
 RLlib algorithm, trains it to the env-step budget, evaluates every
-``eval_interval_env_steps`` and reports one result per evaluation (``env_steps``,
-``eval_return``, ...) to Tune, with a checkpoint every
+``eval_interval_env_steps`` and reports one result per evaluation to Tune (the
+keys and their meaning are in ``result_keys``), with a checkpoint every
 ``checkpoint_every_evaluations`` reports. A restarted trial (Tune's failure
 retries or ``--resume``) continues from its last checkpoint, env-step counter
 included.
@@ -12,15 +12,18 @@ included.
 from __future__ import annotations
 
 import json
-import math
 import os
 import re
 import shutil
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ray import tune
+
+from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.report import SPEC_FILE, build_report
 from soc_rllib.experiments.spec import (
     ExperimentSpec,
@@ -92,7 +95,6 @@ def run_experiment(
         _check_unchanged(spec, experiment_dir)
 
     import ray
-    from ray import tune
 
     if not ray.is_initialized():
         ray.init()
@@ -127,8 +129,6 @@ def _trainable(spec: ExperimentSpec):
     """``train_trial`` with the spec's trials bound by key, and per-trial resources."""
     from functools import partial
 
-    from ray import tune
-
     trials = {trial.trial_key: trial.to_dict() for trial in spec.trials}
     return tune.with_resources(
         tune.with_parameters(train_trial, trials=trials), resources=partial(trial_resources, trials=trials)
@@ -148,8 +148,6 @@ def write_spec(spec: ExperimentSpec, experiment_dir: Path) -> None:
 
 
 def _new_tuner(spec: ExperimentSpec, trainable, storage: Path, verbose: int):
-    from ray import tune
-
     run_settings = {
         "budget_env_steps": spec.budget_env_steps,
         "eval_interval_env_steps": spec.eval_interval_env_steps,
@@ -172,10 +170,9 @@ def _new_tuner(spec: ExperimentSpec, trainable, storage: Path, verbose: int):
         if spec.search.scheduler == "asha":
             from ray.tune.schedulers import ASHAScheduler
 
+            # Its metric and mode are the TuneConfig's.
             scheduler = ASHAScheduler(
-                time_attr="env_steps",
-                metric="eval_return",
-                mode="max",
+                time_attr=keys.ENV_STEPS,
                 max_t=spec.budget_env_steps,
                 grace_period=spec.search.grace_period_env_steps or spec.eval_interval_env_steps,
                 reduction_factor=spec.search.reduction_factor,
@@ -184,6 +181,8 @@ def _new_tuner(spec: ExperimentSpec, trainable, storage: Path, verbose: int):
         trainable,
         param_space=param_space,
         tune_config=tune.TuneConfig(
+            metric=keys.BEST_METRIC,
+            mode=keys.BEST_MODE,
             num_samples=spec.search.num_samples if spec.search else 1,
             scheduler=scheduler,
             max_concurrent_trials=spec.max_concurrent_trials,
@@ -200,8 +199,6 @@ def _new_tuner(spec: ExperimentSpec, trainable, storage: Path, verbose: int):
 
 
 def _distribution(dist: dict[str, Any]):
-    from ray import tune
-
     ((kind, args),) = dist.items()
     if kind == "choice":
         return tune.choice(args)
@@ -235,13 +232,13 @@ def trial_resources(config: dict[str, Any], trials: dict[str, dict[str, Any]]):
 def train_trial(config: dict[str, Any], trials: dict[str, dict[str, Any]]) -> None:
     """Tune function trainable: train one trial to its budget, one report per evaluation."""
     import ray
-    from ray import tune
-    from ray.rllib.utils.metrics import ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME
+    from ray.rllib.utils.metrics import ENV_RUNNER_RESULTS, EPISODE_RETURN_MEAN, NUM_ENV_STEPS_SAMPLED_LIFETIME
 
     import soc_rllib  # noqa: F401  (registers the env names in this worker)
 
     trial, run, algo_config = _trial_config(config, trials)
     budget, interval = run["budget_env_steps"], run["eval_interval_env_steps"]
+    reported = keys.trial_keys(algo_config)
     algo = algo_config.build_algo()
     evaluations = 0
     checkpoint = tune.get_checkpoint()
@@ -254,21 +251,25 @@ def train_trial(config: dict[str, Any], trials: dict[str, dict[str, Any]]) -> No
     try:
         while env_steps < budget:
             next_evaluation = min(budget, (env_steps // interval + 1) * interval)
+            since_report = keys.IntervalMetrics(algo_config)
             while env_steps < next_evaluation:
+                started = time.perf_counter()
                 result = algo.train()
+                since_report.add(result, time.perf_counter() - started)
                 env_steps = int(result[ENV_RUNNER_RESULTS][NUM_ENV_STEPS_SAMPLED_LIFETIME])
+            started = time.perf_counter()
             evaluation = algo.evaluate()
             evaluations += 1
-            metrics = {
-                "env_steps": env_steps,
-                "eval_return": _finite(evaluation[ENV_RUNNER_RESULTS].get("episode_return_mean")),
-                "train_return": _finite(result[ENV_RUNNER_RESULTS].get("episode_return_mean")),
-                "evaluations": evaluations,
-                "node_id": node_id,
-                "pid": os.getpid(),
-                "trial_key": trial.trial_key,
+            values = {
+                **since_report.values(),
+                keys.EVAL_RETURN: keys.finite_or_nan(evaluation[ENV_RUNNER_RESULTS].get(EPISODE_RETURN_MEAN)),
+                keys.EVALUATION_S: time.perf_counter() - started,
+                keys.EVALUATIONS: evaluations,
+                keys.NODE_ID: node_id,
+                keys.PID: os.getpid(),
+                keys.TRIAL_KEY: trial.trial_key,
             }
-            metrics.update(_option_metrics(result))
+            metrics = {key: values[key] for key in reported}
             if evaluations % run["checkpoint_every_evaluations"] == 0 or env_steps >= budget:
                 _report_with_checkpoint(algo, metrics, evaluations)
             else:
@@ -278,8 +279,6 @@ def train_trial(config: dict[str, Any], trials: dict[str, dict[str, Any]]) -> No
 
 
 def _report_with_checkpoint(algo, metrics: dict[str, Any], evaluations: int) -> None:
-    from ray import tune
-
     directory = Path(tempfile.mkdtemp(prefix="soc_rllib_checkpoint_"))
     try:
         algo.save_to_path(directory)
@@ -287,13 +286,3 @@ def _report_with_checkpoint(algo, metrics: dict[str, Any], evaluations: int) -> 
         tune.report(metrics, checkpoint=tune.Checkpoint.from_directory(str(directory)))
     finally:
         shutil.rmtree(directory, ignore_errors=True)
-
-
-def _option_metrics(result: dict[str, Any]) -> dict[str, float]:
-    """SOC/OC's option statistics of the last iteration, flat for Tune's result table."""
-    options = result.get("options", {})
-    return {f"options/{key}": float(value) for key, value in options.items() if isinstance(value, (int, float))}
-
-
-def _finite(value: Any) -> float:
-    return float(value) if value is not None and math.isfinite(float(value)) else math.nan

@@ -1,19 +1,27 @@
-"""The Tune runner end to end: an interrupted experiment resumes without rerunning finished trials."""
+"""The Tune runner end to end: what each trial reports, and an interrupted experiment resuming."""
 
 from __future__ import annotations
 
+import csv
 import json
+import math
 import os
 import signal
+import struct
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pytest
+from ray.rllib.core.learner.learner import ENTROPY_KEY, POLICY_LOSS_KEY, VF_LOSS_KEY
+from tensorboardX.proto import event_pb2
 
-from soc_rllib.experiments import SpecError, build_report, run_experiment
+from soc_rllib.algorithms.soc.soc_learner import INTER_Q_LOSS, INTRA_Q_LOSS, POLICY_LOSS, TERMINATION_LOSS
+from soc_rllib.experiments import SpecError, build_report, load_spec, run_experiment
+from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.report import load_experiment
+from soc_rllib.experiments.spec import build_algorithm_config
 
 BUDGET = 2000
 # Four short trials, one at a time, so that an interruption finds some finished and some not.
@@ -99,3 +107,75 @@ def test_resume_needs_an_experiment(tmp_path):
     spec_path.write_text(TINY)
     with pytest.raises(SpecError, match="nothing to resume"):
         run_experiment(spec_path, storage=tmp_path, resume=True)
+
+
+# One SOC and one A2C trial of two evaluations each; SOC learns from its 100th env step on.
+OBSERVED = """
+name: observed
+algorithms:
+  - name: SOC
+    training: {num_steps_sampled_before_learning_starts: 100, train_batch_size_per_learner: 80, sequence_length: 10,
+               burn_in_length: 2, replay_ratio: 4}
+  - A2C
+environments: [MiniGrid-Empty-5x5-v0]
+seeds: [0]
+budget_env_steps: 2000
+evaluation: {interval_env_steps: 1000, episodes: 1}
+resources: {num_env_runners: 0, num_envs_per_env_runner: 2, max_concurrent_trials: 1}
+"""
+# The series one watches to see whether a run is healthy, per algorithm.
+LEARNER = keys.LEARNER_PREFIX
+WATCHED = {
+    "SOC": (
+        *(LEARNER + name for name in (INTER_Q_LOSS, INTRA_Q_LOSS, POLICY_LOSS, TERMINATION_LOSS)),
+        *(LEARNER + name for name in ("mean_inter_q", "mean_intra_q", "policy_entropy", "mean_beta", "alpha")),
+        LEARNER + keys.active_mechanism_metric(0, 0),
+        keys.MEAN_OPTION_DURATION,
+        keys.TERMINATION_RATE,
+    ),
+    "A2C": tuple(LEARNER + name for name in (POLICY_LOSS_KEY, VF_LOSS_KEY, ENTROPY_KEY)),
+}
+EVERY_TRIAL = (keys.REPLAY_RATIO, keys.ENV_STEPS_TRAINED, keys.ENV_STEPS_PER_S, keys.UPDATE_S, keys.SAMPLE_S)
+TENSORBOARD_PREFIX = "ray/tune/"
+
+
+def tensorboard_scalars(directory: Path) -> dict[str, list[tuple[int, float]]]:
+    """Every scalar of a trial's TensorBoard events file: tag -> [(step, value)] (TFRecord framing, Event protos)."""
+    (path,) = directory.glob("events.out.tfevents*")
+    data = path.read_bytes()
+    scalars: dict[str, list[tuple[int, float]]] = {}
+    position = 0
+    while position < len(data):
+        (length,) = struct.unpack_from("<Q", data, position)
+        position += 12  # the length and its checksum
+        event = event_pb2.Event.FromString(data[position : position + length])
+        position += length + 4  # the record and its checksum
+        for value in event.summary.value:
+            scalars.setdefault(value.tag, []).append((event.step, value.simple_value))
+    return scalars
+
+
+def test_every_trial_reports_its_learner_option_and_throughput_series(ray_session, tmp_path):
+    spec_path = tmp_path / "observed.yaml"
+    spec_path.write_text(OBSERVED)
+    summary = run_experiment(spec_path, storage=tmp_path / "results")
+    assert summary.num_errors == 0
+
+    spec = load_spec(spec_path)
+    for trial in spec.trials:
+        (directory,) = summary.experiment_dir.glob(f"{trial.algorithm}_*")
+        with (directory / "progress.csv").open() as handle:
+            rows = list(csv.DictReader(handle))
+        reported = keys.trial_keys(build_algorithm_config(trial, resources=spec.resources, eval_episodes=1))
+        assert list(rows[0])[: len(reported)] == list(reported)  # fixed columns, in order
+        assert len(rows) == 2
+        scalars = tensorboard_scalars(directory)
+        steps = [int(row[keys.ENV_STEPS]) for row in rows]
+        for key in (*WATCHED[trial.algorithm], *EVERY_TRIAL):
+            values = [float(row[key]) for row in rows]
+            assert all(math.isfinite(v) for v in values), (trial.algorithm, key, values)
+            # TensorBoard has the same series against env steps (Tune's step axis).
+            series = scalars[TENSORBOARD_PREFIX + key]
+            assert [step for step, _ in series] == steps, key
+            assert [value for _, value in series] == pytest.approx(values, rel=1e-6), key
+        assert all(float(row[keys.ENV_STEPS_PER_S]) > 0 for row in rows)

@@ -1,0 +1,278 @@
+"""The keys of every Tune result of a trial, and how each value comes from RLlib's ``train()`` results.
+
+These are the columns of a trial's ``progress.csv``, the fields of its
+``result.json`` lines and its TensorBoard tags (``ray/tune/<key>``); the
+runner, the report and ``tune_configs/README.md`` use the names defined here.
+
+A trial reports once per evaluation point (every ``evaluation.interval_env_steps``
+env steps), not once per training iteration: 50 lines for 500k env steps at the
+thesis files' 10k interval, where a line per iteration would be 500. Every value
+that is not a lifetime counter is a mean over the training iterations since the
+previous report:
+
+* ``learner/*``: RLlib reduces a learner metric over all updates of an
+  iteration to their mean; the iterations' means are averaged weighted by the
+  env steps each iteration trained, so the value is the mean over the updates
+  of the interval (exact when the updates train equal batches);
+* ``options/*`` and ``timers/*``: weighted by the env steps each iteration sampled;
+* ``throughput/env_steps_per_s``: the env steps sampled in the interval over the
+  seconds spent in ``algo.train()`` (evaluation and checkpoints excluded, as in
+  ``benchmarks/throughput.py``).
+
+A trial's key set is fixed when it starts (``trial_keys``): Tune's CSV logger takes
+its columns from the first result, so a metric that appears only after learning
+starts is reported as NaN until then instead of being left out.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Mapping
+from typing import Any
+
+from ray.rllib.algorithms.algorithm_config import AlgorithmConfig
+from ray.rllib.algorithms.ppo import PPOConfig
+from ray.rllib.algorithms.ppo.ppo import (
+    LEARNER_RESULTS_CURR_ENTROPY_COEFF_KEY,
+    LEARNER_RESULTS_CURR_KL_COEFF_KEY,
+    LEARNER_RESULTS_KL_KEY,
+    LEARNER_RESULTS_VF_EXPLAINED_VAR_KEY,
+    LEARNER_RESULTS_VF_LOSS_UNCLIPPED_KEY,
+)
+from ray.rllib.core import ALL_MODULES, DEFAULT_MODULE_ID
+from ray.rllib.core.learner.learner import DEFAULT_OPTIMIZER, ENTROPY_KEY, LR_KEY, POLICY_LOSS_KEY, VF_LOSS_KEY, Learner
+from ray.rllib.utils.metrics import (
+    ENV_RUNNER_RESULTS,
+    ENV_RUNNER_SAMPLING_TIMER,
+    EPISODE_RETURN_MEAN,
+    LEARNER_RESULTS,
+    LEARNER_UPDATE_TIMER,
+    NUM_ENV_STEPS_SAMPLED,
+    NUM_ENV_STEPS_SAMPLED_LIFETIME,
+    NUM_ENV_STEPS_TRAINED,
+    NUM_ENV_STEPS_TRAINED_LIFETIME,
+    TIMERS,
+    TRAINING_ITERATION_TIMER,
+)
+from ray.tune.result import TIME_TOTAL_S, TIMESTEPS_TOTAL
+
+from soc_rllib.algorithms.a2c.a2c import A2CConfig
+from soc_rllib.algorithms.a2c.a2c_learner import MEAN_ADVANTAGE_KEY, MEAN_VALUE_KEY
+from soc_rllib.algorithms.soc.soc import NUM_TRANSITIONS_TRAINED_LIFETIME, OPTION_STATS, SOCConfig
+from soc_rllib.algorithms.soc.soc_learner import (
+    COMPONENTS,
+    INTER_Q_LOSS,
+    INTRA_Q_LOSS,
+    POLICY_LOSS,
+    TERMINATION_LOSS,
+)
+
+# Counters and evaluation (the last value at the report).
+ENV_STEPS = "env_steps"
+"""Env steps sampled by the trial so far (lifetime, restarts included): the x-axis of every curve."""
+STEP_AXIS = TIMESTEPS_TOTAL
+"""Tune's step key, the TensorBoard x-axis; always equal to ``env_steps``."""
+ENV_STEPS_TRAINED = "env_steps_trained"
+"""Transitions trained so far (lifetime): SOC-family's own counter (sequence padding included), else RLlib's."""
+REPLAY_RATIO = "replay_ratio"
+"""``env_steps_trained / env_steps``: SOC's ``replay_ratio`` setting is its target."""
+EVAL_RETURN = "eval_return"
+"""Mean return of the evaluation episodes run at this report."""
+TRAIN_RETURN = "train_return"
+"""RLlib's mean return of the latest training episodes."""
+EVALUATIONS = "evaluations"
+TRIAL_KEY = "trial_key"
+NODE_ID = "node_id"
+PID = "pid"
+WALL_CLOCK_S = TIME_TOTAL_S
+"""Tune's seconds since the trial started."""
+
+# Means over the interval since the previous report.
+ENV_STEPS_PER_S = "throughput/env_steps_per_s"
+UPDATE_S = "timers/update_s"
+"""RLlib's ``learner_update_timer``: seconds per learner update (SOC: per gradient step; A2C/PPO: per iteration)."""
+SAMPLE_S = "timers/sample_s"
+"""RLlib's ``env_runner_sampling_timer``: seconds per sampling call."""
+ITERATION_S = "timers/iteration_s"
+"""RLlib's ``training_iteration`` timer: seconds per ``train()`` call."""
+EVALUATION_S = "timers/evaluation_s"
+"""Seconds of this report's ``algo.evaluate()`` (the last one, not a mean)."""
+LEARNER_PREFIX = "learner/"
+OPTIONS_PREFIX = "options/"
+MEAN_OPTION_DURATION = f"{OPTIONS_PREFIX}mean_duration_steps"
+TERMINATION_RATE = f"{OPTIONS_PREFIX}termination_rate"
+
+BEST_METRIC = EVAL_RETURN
+BEST_MODE = "max"
+"""Tune's metric and mode: the best trial has the highest last evaluation return."""
+
+TIMERS_REPORTED = {
+    UPDATE_S: LEARNER_UPDATE_TIMER,
+    SAMPLE_S: ENV_RUNNER_SAMPLING_TIMER,
+    ITERATION_S: TRAINING_ITERATION_TIMER,
+}
+
+# The learner metrics of each algorithm family (RLlib's per-optimizer ones are added by learner_metrics).
+SOC_LEARNER_METRICS = (
+    INTER_Q_LOSS,
+    INTRA_Q_LOSS,
+    POLICY_LOSS,
+    TERMINATION_LOSS,
+    "mean_inter_q",
+    "mean_intra_q",
+    "policy_entropy",
+    "mean_beta",
+    "alpha",
+)
+A2C_LEARNER_METRICS = (POLICY_LOSS_KEY, VF_LOSS_KEY, ENTROPY_KEY, MEAN_ADVANTAGE_KEY, MEAN_VALUE_KEY)
+PPO_LEARNER_METRICS = (
+    POLICY_LOSS_KEY,
+    VF_LOSS_KEY,
+    LEARNER_RESULTS_VF_LOSS_UNCLIPPED_KEY,
+    LEARNER_RESULTS_VF_EXPLAINED_VAR_KEY,
+    ENTROPY_KEY,
+    LEARNER_RESULTS_KL_KEY,
+    LEARNER_RESULTS_CURR_ENTROPY_COEFF_KEY,
+)
+
+
+def active_mechanism_metric(option: int, mechanism: int) -> str:
+    """SOC's learner metric: 1 when ``mechanism`` is among ``option``'s top-k (a report: the fraction of updates)."""
+    return f"active_mechanisms/option_{option}/mechanism_{mechanism}"
+
+
+def learner_metrics(config: AlgorithmConfig) -> tuple[str, ...]:
+    """The names the trial's learner logs under ``learners/default_policy`` (RLlib's counters left out)."""
+    if isinstance(config, SOCConfig):
+        names = list(SOC_LEARNER_METRICS)
+        if config.state_abstraction:
+            names += [
+                active_mechanism_metric(option, mechanism)
+                for option in range(config.num_options)
+                for mechanism in range(config.num_mechanisms)
+            ]
+        optimizers = COMPONENTS
+    elif isinstance(config, A2CConfig):
+        names, optimizers = list(A2C_LEARNER_METRICS), (DEFAULT_OPTIMIZER,)
+    elif isinstance(config, PPOConfig):
+        names, optimizers = list(PPO_LEARNER_METRICS), (DEFAULT_OPTIMIZER,)
+        if config.use_kl_loss:
+            names.append(LEARNER_RESULTS_CURR_KL_COEFF_KEY)
+    else:
+        raise TypeError(f"{type(config).__name__}: no learner metric names; list them in {__name__}.learner_metrics")
+    names.append(Learner.TOTAL_LOSS_KEY)
+    names += [f"{optimizer}_{LR_KEY}" for optimizer in optimizers]
+    # RLlib logs each optimizer's gradient norm when it clips by global norm or is asked to.
+    if config.log_gradients or (config.grad_clip and config.grad_clip_by == "global_norm"):
+        names += [f"gradients_{optimizer}_global_norm" for optimizer in optimizers]
+    return tuple(names)
+
+
+def option_metrics(config: AlgorithmConfig) -> tuple[str, ...]:
+    """The option statistics SOC-family algorithms log under ``options`` (none for other algorithms)."""
+    if not isinstance(config, SOCConfig):
+        return ()
+    per_option = [
+        name
+        for option in range(config.num_options)
+        for name in (f"usage_option_{option}", f"mean_duration_option_{option}")
+    ]
+    return (*per_option, "mean_duration_steps", "termination_rate")
+
+
+def trial_keys(config: AlgorithmConfig) -> tuple[str, ...]:
+    """Every key a trial of this config reports, in report order (Tune adds its own, e.g. ``time_total_s``)."""
+    return (
+        ENV_STEPS,
+        STEP_AXIS,
+        ENV_STEPS_TRAINED,
+        REPLAY_RATIO,
+        EVAL_RETURN,
+        TRAIN_RETURN,
+        ENV_STEPS_PER_S,
+        *TIMERS_REPORTED,
+        EVALUATION_S,
+        *(LEARNER_PREFIX + name for name in learner_metrics(config)),
+        *(OPTIONS_PREFIX + name for name in option_metrics(config)),
+        EVALUATIONS,
+        TRIAL_KEY,
+        NODE_ID,
+        PID,
+    )
+
+
+class IntervalMetrics:
+    """The training iterations since the last report, reduced to the report's values (see the module docstring)."""
+
+    def __init__(self, config: AlgorithmConfig) -> None:
+        self._learner = learner_metrics(config)
+        self._options = option_metrics(config)
+        self._sums: dict[str, float] = {}
+        self._weights: dict[str, float] = {}
+        self._train_s = 0.0
+        self._sampled = 0.0
+        self._last: Mapping[str, Any] = {}
+
+    def add(self, result: Mapping[str, Any], train_s: float) -> None:
+        """One ``algo.train()`` result and the wall-clock seconds that call took."""
+        sampled = float(result[ENV_RUNNER_RESULTS].get(NUM_ENV_STEPS_SAMPLED, 0))
+        self._train_s += train_s
+        self._sampled += sampled
+        learners = result.get(LEARNER_RESULTS, {})
+        trained = float(learners.get(ALL_MODULES, {}).get(NUM_ENV_STEPS_TRAINED, 0))
+        module = flatten(learners.get(DEFAULT_MODULE_ID, {}))
+        for name in self._learner:
+            self._add(LEARNER_PREFIX + name, module.get(name), trained)
+        options = result.get(OPTION_STATS, {})
+        for name in self._options:
+            self._add(OPTIONS_PREFIX + name, options.get(name), sampled)
+        timers = result.get(TIMERS, {})
+        for key, timer in TIMERS_REPORTED.items():
+            self._add(key, timers.get(timer), sampled)
+        self._last = result
+
+    def _add(self, key: str, value: Any, weight: float) -> None:
+        if weight > 0 and isinstance(value, numbers.Real) and math.isfinite(value):
+            self._sums[key] = self._sums.get(key, 0.0) + weight * float(value)
+            self._weights[key] = self._weights.get(key, 0.0) + weight
+
+    def values(self) -> dict[str, float]:
+        """Counters of the last iteration and the interval's means; NaN for what no iteration had."""
+        last = self._last
+        env_steps = int(last[ENV_RUNNER_RESULTS][NUM_ENV_STEPS_SAMPLED_LIFETIME])
+        trained = last.get(NUM_TRANSITIONS_TRAINED_LIFETIME)
+        if trained is None:
+            trained = last.get(LEARNER_RESULTS, {}).get(ALL_MODULES, {}).get(NUM_ENV_STEPS_TRAINED_LIFETIME, 0)
+        means = {
+            key: self._sums[key] / self._weights[key] if key in self._weights else math.nan
+            for key in (
+                *TIMERS_REPORTED,
+                *(LEARNER_PREFIX + name for name in self._learner),
+                *(OPTIONS_PREFIX + name for name in self._options),
+            )
+        }
+        return {
+            ENV_STEPS: env_steps,
+            STEP_AXIS: env_steps,
+            ENV_STEPS_TRAINED: int(trained),
+            REPLAY_RATIO: float(trained) / max(env_steps, 1),
+            TRAIN_RETURN: finite_or_nan(last[ENV_RUNNER_RESULTS].get(EPISODE_RETURN_MEAN)),
+            ENV_STEPS_PER_S: self._sampled / self._train_s if self._train_s > 0 else math.nan,
+            **means,
+        }
+
+
+def flatten(metrics: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"a": {"b": 1}}`` -> ``{"a/b": 1}``: SOC's active mechanisms are nested per option."""
+    flat: dict[str, Any] = {}
+    for name, value in metrics.items():
+        if isinstance(value, Mapping):
+            flat.update(flatten(value, f"{prefix}{name}/"))
+        else:
+            flat[f"{prefix}{name}"] = value
+    return flat
+
+
+def finite_or_nan(value: Any) -> float:
+    return float(value) if value is not None and math.isfinite(float(value)) else math.nan

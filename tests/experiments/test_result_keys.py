@@ -1,0 +1,152 @@
+"""The Tune result of a trial: interval means of hand-made train() results, and names that match what RLlib logs."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from fast_config import MINIGRID, fast_config
+from ray.rllib.core import ALL_MODULES, DEFAULT_MODULE_ID
+from ray.rllib.utils.metrics import (
+    ENV_RUNNER_RESULTS,
+    ENV_RUNNER_SAMPLING_TIMER,
+    EPISODE_RETURN_MEAN,
+    LEARNER_RESULTS,
+    LEARNER_UPDATE_TIMER,
+    NUM_ENV_STEPS_SAMPLED,
+    NUM_ENV_STEPS_SAMPLED_LIFETIME,
+    NUM_ENV_STEPS_TRAINED,
+    NUM_ENV_STEPS_TRAINED_LIFETIME,
+    TIMERS,
+)
+
+from soc_rllib import A2CConfig, OCConfig, PPOLSTMConfig, SACRecurrentConfig
+from soc_rllib.algorithms.soc.soc import NUM_TRANSITIONS_TRAINED_LIFETIME, OPTION_STATS
+from soc_rllib.experiments import result_keys as keys
+
+# What RLlib's Learner logs besides the algorithm's metrics: counters and sync bookkeeping, not reported.
+RLLIB_BOOKKEEPING_PREFIXES = ("num_", "weights_seq_no", "module_train_batch_size_mean", "diff_num_grad_updates")
+
+
+def iteration(sampled, lifetime, *, trained=None, trained_lifetime=0, learner=None, update_s=None, extra=None):
+    """A train() result as RLlib 2.61 shapes it: only what the runner reads."""
+    result = {
+        ENV_RUNNER_RESULTS: {
+            NUM_ENV_STEPS_SAMPLED: sampled,
+            NUM_ENV_STEPS_SAMPLED_LIFETIME: lifetime,
+            EPISODE_RETURN_MEAN: 0.25,
+        },
+        TIMERS: {ENV_RUNNER_SAMPLING_TIMER: 0.5},
+        **(extra or {}),
+    }
+    if trained is not None:
+        result[LEARNER_RESULTS] = {
+            ALL_MODULES: {NUM_ENV_STEPS_TRAINED: trained, NUM_ENV_STEPS_TRAINED_LIFETIME: trained_lifetime},
+            DEFAULT_MODULE_ID: learner or {},
+        }
+    if update_s is not None:
+        result[TIMERS][LEARNER_UPDATE_TIMER] = update_s
+    return result
+
+
+def test_interval_means_weight_learner_metrics_by_trained_and_timers_by_sampled_steps():
+    interval = keys.IntervalMetrics(A2CConfig().environment(MINIGRID))
+    interval.add(iteration(100, 100), train_s=1.0)  # before learning starts: no learner results
+    interval.add(
+        iteration(100, 200, trained=100, trained_lifetime=100, learner={"policy_loss": 1.0}, update_s=0.1), train_s=1.0
+    )
+    interval.add(
+        iteration(200, 400, trained=300, trained_lifetime=400, learner={"policy_loss": 3.0}, update_s=0.4), train_s=2.0
+    )
+    values = interval.values()
+
+    assert values[keys.LEARNER_PREFIX + "policy_loss"] == pytest.approx((100 * 1.0 + 300 * 3.0) / 400)
+    assert values[keys.UPDATE_S] == pytest.approx((100 * 0.1 + 200 * 0.4) / 300)
+    assert values[keys.SAMPLE_S] == pytest.approx(0.5)
+    assert values[keys.ENV_STEPS_PER_S] == pytest.approx(400 / 4.0)
+    assert (values[keys.ENV_STEPS], values[keys.STEP_AXIS], values[keys.ENV_STEPS_TRAINED]) == (400, 400, 400)
+    assert values[keys.REPLAY_RATIO] == pytest.approx(1.0)
+    assert values[keys.TRAIN_RETURN] == 0.25
+    # Logged by no iteration of the interval: NaN, but present, so that the CSV columns never change.
+    assert math.isnan(values[keys.LEARNER_PREFIX + "entropy"]) and math.isnan(values[keys.ITERATION_S])
+
+
+def test_soc_family_reports_its_own_trained_counter_options_and_mechanisms():
+    config = fast_config()
+    mechanism = keys.active_mechanism_metric(1, 2)
+    learner = {"mean_beta": 0.2, "active_mechanisms": {"option_1": {"mechanism_2": 1.0}}}
+    options = {"mean_duration_steps": 4.0, "termination_rate": 0.25}
+    interval = keys.IntervalMetrics(config)
+    interval.add(
+        iteration(100, 100, trained=50, trained_lifetime=50, learner=learner, extra={OPTION_STATS: options}),
+        train_s=1.0,
+    )
+    learner = {"mean_beta": 0.6, "active_mechanisms": {"option_1": {"mechanism_2": 0.0}}}
+    options = {"mean_duration_steps": 1.0, "termination_rate": 1.0}
+    extra = {OPTION_STATS: options, NUM_TRANSITIONS_TRAINED_LIFETIME: 640}
+    interval.add(iteration(300, 400, trained=150, trained_lifetime=200, learner=learner, extra=extra), train_s=1.0)
+    values = interval.values()
+
+    assert values[keys.LEARNER_PREFIX + "mean_beta"] == pytest.approx((50 * 0.2 + 150 * 0.6) / 200)
+    assert values[keys.LEARNER_PREFIX + mechanism] == pytest.approx(50 / 200)  # active in a quarter of the updates
+    assert values[keys.MEAN_OPTION_DURATION] == pytest.approx((100 * 4.0 + 300 * 1.0) / 400)
+    assert values[keys.TERMINATION_RATE] == pytest.approx((100 * 0.25 + 300 * 1.0) / 400)
+    # SOC's counter (padding included) is the one its replay_ratio setting targets, not RLlib's 200.
+    assert values[keys.ENV_STEPS_TRAINED] == 640 and values[keys.REPLAY_RATIO] == pytest.approx(640 / 400)
+    set_by_the_runner = {keys.EVAL_RETURN, keys.EVALUATION_S, keys.EVALUATIONS, keys.TRIAL_KEY, keys.NODE_ID, keys.PID}
+    assert set(values) | set_by_the_runner == set(keys.trial_keys(config))
+
+
+def test_trial_keys_list_each_algorithms_own_learner_metrics():
+    soc = keys.trial_keys(fast_config())
+    assert keys.LEARNER_PREFIX + keys.active_mechanism_metric(2, 3) in soc
+    assert keys.LEARNER_PREFIX + keys.active_mechanism_metric(3, 0) not in soc  # three options
+    oc = keys.trial_keys(fast_config(OCConfig))
+    assert not any("active_mechanisms" in key for key in oc) and keys.MEAN_OPTION_DURATION in oc
+    a2c = keys.trial_keys(A2CConfig().environment(MINIGRID))
+    assert keys.LEARNER_PREFIX + "vf_loss" in a2c and not any(key.startswith(keys.OPTIONS_PREFIX) for key in a2c)
+    with pytest.raises(TypeError, match="no learner metric names"):
+        keys.learner_metrics(object())
+
+
+def learner_names_logged(config, iterations: int = 3) -> tuple[set[str], set[str]]:
+    """(learner metric names, option statistic names) that a few train() calls of ``config`` logged."""
+    algo = config.build_algo()
+    try:
+        learner, options = set(), set()
+        for _ in range(iterations):
+            result = algo.train()
+            flat = keys.flatten(result.get(LEARNER_RESULTS, {}).get(DEFAULT_MODULE_ID, {}))
+            learner |= {name for name in flat if not name.startswith(RLLIB_BOOKKEEPING_PREFIXES)}
+            options |= set(result.get(OPTION_STATS, {}))
+        return learner, options
+    finally:
+        algo.stop()
+
+
+@pytest.mark.parametrize(
+    "make_config",
+    [
+        pytest.param(fast_config, id="SOC"),
+        pytest.param(lambda: fast_config(OCConfig), id="OC"),
+        pytest.param(lambda: fast_config(SACRecurrentConfig), id="SAC"),
+        pytest.param(
+            lambda: A2CConfig().environment(MINIGRID).env_runners(num_env_runners=0).debugging(seed=0), id="A2C"
+        ),
+        pytest.param(
+            lambda: (
+                PPOLSTMConfig()
+                .environment(MINIGRID)
+                .env_runners(num_env_runners=0)
+                .training(train_batch_size_per_learner=128, minibatch_size=64, num_epochs=1)
+                .debugging(seed=0)
+            ),
+            id="PPO",
+        ),
+    ],
+)
+def test_named_metrics_are_exactly_what_the_algorithm_logs(ray_session, make_config):
+    config = make_config()
+    learner, options = learner_names_logged(config)
+    assert learner == set(keys.learner_metrics(config))
+    assert options == set(keys.option_metrics(config))
