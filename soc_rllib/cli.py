@@ -51,7 +51,9 @@ def _tune(args: argparse.Namespace) -> int:
         if args.dry_run:
             print(plan(load_spec(args.file, smoke=args.smoke)))
             return 0
-        summary = run_experiment(args.file, smoke=args.smoke, storage=args.storage, resume=args.resume, name=args.name)
+        summary = run_experiment(
+            args.file, smoke=args.smoke, storage=args.storage, resume=args.resume, name=args.name, verbose=args.verbose
+        )
     except SpecError as error:
         print(f"soc-rllib tune: error: {error}", file=sys.stderr)
         return 2
@@ -77,6 +79,8 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from soc_rllib.experiments.runner import DEFAULT_VERBOSE, VERBOSE_LEVELS
+
     parser = argparse.ArgumentParser(prog="soc-rllib", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
     envs = commands.add_parser("envs", help="list the registered environment names and their spaces")
@@ -98,7 +102,16 @@ def build_parser() -> argparse.ArgumentParser:
     tune.add_argument("--storage", help="where experiments are written (default ./results)")
     tune.add_argument("--name", help="experiment name (default: the file's name key)")
     tune.add_argument("--resume", action="store_true", help="continue an interrupted experiment of this name")
-    tune.add_argument("--dry-run", action="store_true", help="check the file, print trials and env-step budget")
+    tune.add_argument(
+        "--dry-run", action="store_true", help="check the file, print trials, env-step budget and estimated time"
+    )
+    tune.add_argument(
+        "--verbose",
+        type=int,
+        choices=VERBOSE_LEVELS,
+        default=DEFAULT_VERBOSE,
+        help="0: only the report; 1: the plan and a line per trial per evaluation (default); 2: Tune's tables and logs",
+    )
     tune.set_defaults(handler=_tune)
     report = commands.add_parser("report", help="rebuild the V/AUC report and curves of an experiment directory")
     report.add_argument("experiment_dir", help="the experiment directory (STORAGE/NAME)")

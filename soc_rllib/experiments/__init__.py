@@ -1,7 +1,8 @@
 """Experiment runner: YAML specs to Ray Tune, metrics (V, AUC) and reports."""
 
+from soc_rllib.experiments.planning import plan
 from soc_rllib.experiments.report import build_report
-from soc_rllib.experiments.runner import RunSummary, plan, run_experiment
+from soc_rllib.experiments.runner import RunSummary, run_experiment
 from soc_rllib.experiments.spec import ExperimentSpec, SpecError, Trial, load_spec, parse_spec
 
 __all__ = [

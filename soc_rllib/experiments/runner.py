@@ -24,6 +24,7 @@ from typing import Any
 from ray import tune
 
 from soc_rllib.experiments import result_keys as keys
+from soc_rllib.experiments.planning import plan
 from soc_rllib.experiments.report import SPEC_FILE, build_report
 from soc_rllib.experiments.spec import (
     ExperimentSpec,
@@ -36,6 +37,12 @@ from soc_rllib.experiments.spec import (
 
 RUNNER_STATE_FILE = "runner_state.json"
 DEFAULT_STORAGE = "results"
+VERBOSE_LEVELS = (0, 1, 2)
+"""0: Tune's start banner and the report; 1: also the plan and a line per trial per evaluation; 2: the plan,
+Tune's tables and the trial processes' logs."""
+DEFAULT_VERBOSE = 1
+TUNE_VERBOSITY = {0: 0, 1: 0, 2: 1}
+"""Tune's own ``verbose`` per level: its status tables only at level 2."""
 
 
 @dataclass(frozen=True)
@@ -47,23 +54,6 @@ class RunSummary:
     report: Any
 
 
-def plan(spec: ExperimentSpec) -> str:
-    """The dry-run summary: trials, env-step budget and the grid's labels."""
-    algorithms = list(dict.fromkeys(trial.algorithm for trial in spec.trials))
-    environments = list(dict.fromkeys(trial.environment for trial in spec.trials))
-    seeds = spec.seeds
-    lines = [
-        f"{spec.source}: experiment {spec.name!r}",
-        f"  trials: {spec.num_trials} ({len(algorithms)} algorithms x {len(environments)} environments"
-        f" x {len(seeds)} seeds" + (f" x {spec.search.num_samples} samples" if spec.search else "") + ")",
-        f"  env steps: {spec.budget_env_steps:,} per trial, {spec.total_env_steps:,} in total",
-        f"  evaluation: every {spec.eval_interval_env_steps:,} env steps, {spec.eval_episodes} episodes",
-        f"  algorithms: {', '.join(algorithms)}",
-        f"  environments: {', '.join(environments)}",
-    ]
-    return "\n".join(lines)
-
-
 def run_experiment(
     path: str | Path,
     *,
@@ -71,13 +61,17 @@ def run_experiment(
     storage: str | Path | None = None,
     resume: bool = False,
     name: str | None = None,
-    verbose: int = 1,
+    verbose: int = DEFAULT_VERBOSE,
 ) -> RunSummary:
     """Checks the file, then runs (or resumes) it with Tune and writes the report.
 
-    Ray is started only after the whole file has been validated; if Ray is
-    already initialised (a test, or a ``ray job submit`` driver) that instance is used.
+    Ray is started only after the whole file has been validated (and, from
+    ``verbose`` 1 on, its plan printed); if Ray is already initialised (a test,
+    or a ``ray job submit`` driver) that instance is used. A resumed experiment's
+    Tune tables and evaluation lines follow the level it started with: Tune restores its run settings.
     """
+    if verbose not in VERBOSE_LEVELS:
+        raise ValueError(f"verbose must be one of {VERBOSE_LEVELS}, got {verbose!r}")
     spec = load_spec(path, smoke=smoke)
     if name is not None:
         spec = spec.with_name(name)
@@ -93,11 +87,14 @@ def run_experiment(
 
     if resume:
         _check_unchanged(spec, experiment_dir)
+    if verbose:
+        print(plan(spec), f"  results: {experiment_dir} (tensorboard --logdir {experiment_dir})", sep="\n", flush=True)
 
     import ray
 
     if not ray.is_initialized():
-        ray.init()
+        # Below level 2 the trial processes' own output stays in Ray's session logs.
+        ray.init(log_to_driver=verbose == max(VERBOSE_LEVELS))
     trainable = _trainable(spec)
     if resume:
         tuner = tune.Tuner.restore(str(experiment_dir), trainable, resume_unfinished=True, resume_errored=True)
@@ -147,6 +144,17 @@ def write_spec(spec: ExperimentSpec, experiment_dir: Path) -> None:
     (experiment_dir / SPEC_FILE).write_text(json.dumps(document, indent=1))
 
 
+class EvaluationLines(tune.Callback):
+    """Level 1's progress on the driver: one line per trial per evaluation."""
+
+    def on_trial_result(self, iteration, trials, trial, result, **info) -> None:
+        print(
+            f"{result[keys.TRIAL_KEY]}: {result[keys.ENV_STEPS]:,} env steps, "
+            f"eval return {result[keys.EVAL_RETURN]:.3f}, {result[keys.ENV_STEPS_PER_S]:.0f} env steps/s",
+            flush=True,
+        )
+
+
 def _new_tuner(spec: ExperimentSpec, trainable, storage: Path, verbose: int):
     run_settings = {
         "budget_env_steps": spec.budget_env_steps,
@@ -193,7 +201,8 @@ def _new_tuner(spec: ExperimentSpec, trainable, storage: Path, verbose: int):
             storage_path=str(storage),
             failure_config=tune.FailureConfig(max_failures=spec.max_failures),
             checkpoint_config=tune.CheckpointConfig(num_to_keep=spec.checkpoints_to_keep),
-            verbose=verbose,
+            verbose=TUNE_VERBOSITY[verbose],
+            callbacks=[EvaluationLines()] if verbose == 1 else [],
         ),
     )
 

@@ -6,6 +6,7 @@ import csv
 import json
 import math
 import os
+import re
 import signal
 import struct
 import subprocess
@@ -137,6 +138,7 @@ WATCHED = {
 }
 EVERY_TRIAL = (keys.REPLAY_RATIO, keys.ENV_STEPS_TRAINED, keys.ENV_STEPS_PER_S, keys.UPDATE_S, keys.SAMPLE_S)
 TENSORBOARD_PREFIX = "ray/tune/"
+EVALUATION_LINE = r"^(SOC|A2C) \| .*: [\d,]+ env steps, eval return -?\d+\.\d{3}, \d+ env steps/s$"
 
 
 def tensorboard_scalars(directory: Path) -> dict[str, list[tuple[int, float]]]:
@@ -155,11 +157,16 @@ def tensorboard_scalars(directory: Path) -> dict[str, list[tuple[int, float]]]:
     return scalars
 
 
-def test_every_trial_reports_its_learner_option_and_throughput_series(ray_session, tmp_path):
+def test_every_trial_reports_its_learner_option_and_throughput_series(ray_session, tmp_path, capsys):
     spec_path = tmp_path / "observed.yaml"
     spec_path.write_text(OBSERVED)
     summary = run_experiment(spec_path, storage=tmp_path / "results")
     assert summary.num_errors == 0
+
+    out = capsys.readouterr().out
+    assert "trials: 2 (2 algorithms x 1 environments x 1 seeds)" in out and "4,000 in total" in out
+    lines = re.findall(EVALUATION_LINE, out, re.MULTILINE)
+    assert sorted(lines) == ["A2C", "A2C", "SOC", "SOC"]  # one line per trial per evaluation
 
     spec = load_spec(spec_path)
     for trial in spec.trials:

@@ -1,0 +1,107 @@
+"""The plan of an experiment, printed before Ray starts: trials, env steps, trials at once, a wall-clock estimate.
+
+The estimate divides each trial's budget by its algorithm's training
+throughput measured on the project's two-core machine
+(``benchmarks/results/throughput.md``, MiniGrid-DoorKey-6x6, each algorithm's
+default EnvRunners) and the sum by the trials that run at once. It counts
+training only (not evaluation or checkpoints) and holds for that machine:
+another machine, environment or replay ratio gives another time.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+
+from soc_rllib.experiments.spec import ExperimentSpec, Trial, build_algorithm_config
+
+THROUGHPUT_SOURCE = "benchmarks/results/throughput.md"
+MEASURED_ENV_STEPS_PER_S: Mapping[str, float] = {
+    "SOC": 504,
+    "OC": 630,
+    "A2C": 562,
+    "A2C-RIM": 435,
+    "PPO-LSTM": 78,
+}
+"""Training env steps/s per row of ``THROUGHPUT_SOURCE`` (a test checks that the two agree)."""
+THROUGHPUT_ROW: Mapping[str, str] = {
+    "SOC": "SOC",
+    "OC": "OC",
+    "A2C": "A2C",
+    "A2C-RIM": "A2C-RIM",
+    # Recurrent SAC is SOC's code path with one option and OC's unfactored core; it has no row of its own.
+    "SAC": "OC",
+    "PPO": "PPO-LSTM",
+}
+"""The measured row each algorithm name of an experiment file is estimated with."""
+
+
+def trial_cpus(spec: ExperimentSpec, trial: Trial) -> float:
+    """CPUs of one trial's placement group: the algorithm's own request (driver and EnvRunners)."""
+    config = build_algorithm_config(trial, resources=spec.resources, eval_episodes=spec.eval_episodes)
+    return config.algo_class.default_resource_request(config).required_resources.get("CPU", 0.0)
+
+
+def trials_at_once(spec: ExperimentSpec, cpus: int) -> tuple[int, float]:
+    """(trials that run at once on ``cpus`` CPUs, CPUs of the largest trial); 0 when that trial does not fit."""
+    per_trial = max(trial_cpus(spec, trial) for trial in spec.trials)
+    fit = int(cpus // per_trial) if per_trial else spec.num_trials
+    return min(fit, spec.num_trials, spec.max_concurrent_trials or spec.num_trials), per_trial
+
+
+def estimated_seconds(spec: ExperimentSpec, at_once: int) -> float:
+    """Training seconds of the whole experiment on the measured machine, ``at_once`` trials in parallel."""
+    samples = spec.search.num_samples if spec.search else 1
+    serial = sum(
+        spec.budget_env_steps / MEASURED_ENV_STEPS_PER_S[THROUGHPUT_ROW[trial.algorithm_name]] for trial in spec.trials
+    )
+    return samples * serial / at_once
+
+
+def format_duration(seconds: float) -> str:
+    """``42 s``, ``17 min``, ``3 h 05 min``: the precision an estimate deserves."""
+    if seconds < 60:
+        return f"{seconds:.0f} s"
+    minutes = round(seconds / 60)
+    if minutes < 60:
+        return f"{minutes} min"
+    return f"{minutes // 60} h {minutes % 60:02d} min"
+
+
+def plan(spec: ExperimentSpec, cpus: int | None = None) -> str:
+    """The dry-run summary: trials, env-step budget, the grid's labels, trials at once and the estimated time.
+
+    ``cpus`` defaults to this machine's CPU count.
+    """
+    cpus = cpus or os.cpu_count() or 1
+    algorithms = list(dict.fromkeys(trial.algorithm for trial in spec.trials))
+    environments = list(dict.fromkeys(trial.environment for trial in spec.trials))
+    seeds = spec.seeds
+    at_once, per_trial = trials_at_once(spec, cpus)
+    cap = f", max_concurrent_trials {spec.max_concurrent_trials}" if spec.max_concurrent_trials else ""
+    lines = [
+        f"{spec.source}: experiment {spec.name!r}",
+        f"  trials: {spec.num_trials} ({len(algorithms)} algorithms x {len(environments)} environments"
+        f" x {len(seeds)} seeds" + (f" x {spec.search.num_samples} samples" if spec.search else "") + ")",
+        f"  env steps: {spec.budget_env_steps:,} per trial, {spec.total_env_steps:,} in total",
+        f"  evaluation: every {spec.eval_interval_env_steps:,} env steps, {spec.eval_episodes} episodes",
+        f"  algorithms: {', '.join(algorithms)}",
+        f"  environments: {', '.join(environments)}",
+        f"  trials at once: {at_once} (up to {per_trial:g} CPUs per trial, {cpus} CPUs on this machine{cap})",
+    ]
+    if at_once:
+        rates = ", ".join(
+            f"{name} {MEASURED_ENV_STEPS_PER_S[THROUGHPUT_ROW[name]]:g}"
+            for name in dict.fromkeys(trial.algorithm_name for trial in spec.trials)
+        )
+        lines.append(
+            f"  estimated wall-clock: {format_duration(estimated_seconds(spec, at_once))} of training "
+            f"(an estimate for the two-core machine of {THROUGHPUT_SOURCE}: {rates} env steps/s on "
+            "MiniGrid-DoorKey-6x6; evaluation and checkpoints not counted)"
+        )
+    else:
+        lines.append(
+            f"  estimated wall-clock: none: a trial needs {per_trial:g} CPUs and this machine has {cpus}, "
+            "so it cannot start here (run it on a cluster, or lower resources.num_env_runners)"
+        )
+    return "\n".join(lines)

@@ -1,0 +1,75 @@
+"""The plan printed before Ray starts: trials, env steps, trials at once and the estimated time."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from soc_rllib.experiments import parse_spec, plan
+from soc_rllib.experiments.planning import (
+    MEASURED_ENV_STEPS_PER_S,
+    THROUGHPUT_ROW,
+    THROUGHPUT_SOURCE,
+    estimated_seconds,
+    format_duration,
+    trials_at_once,
+)
+from soc_rllib.experiments.spec import ALGORITHMS
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def spec(**changes):
+    document = {
+        "name": "planned",
+        "algorithms": ["SOC", "A2C"],
+        "environments": ["MiniGrid-Empty-5x5-v0"],
+        "seeds": 3,
+        "budget_env_steps": 50_400,
+        "resources": {"num_env_runners": 0},
+        **changes,
+    }
+    return parse_spec(document, source="planned.yaml")
+
+
+def test_the_plan_states_trials_env_steps_trials_at_once_and_the_estimate():
+    text = plan(spec(), cpus=2)
+    assert "trials: 6 (2 algorithms x 1 environments x 3 seeds)" in text
+    assert "50,400 per trial, 302,400 in total" in text
+    assert "trials at once: 2 (up to 1 CPUs per trial, 2 CPUs on this machine)" in text
+    # 3 SOC trials at 504 env steps/s and 3 A2C trials at 562, two at a time.
+    seconds = (3 * 50_400 / 504 + 3 * 50_400 / 562) / 2
+    assert f"estimated wall-clock: {format_duration(seconds)} of training" in text
+    assert THROUGHPUT_SOURCE in text and "SOC 504, A2C 562 env steps/s" in text
+
+
+def test_trials_at_once_follow_cpus_and_the_concurrency_cap():
+    # SOC's default: the trial's process and one EnvRunner, 2 CPUs per trial.
+    default = spec(resources={})
+    assert trials_at_once(default, cpus=2) == (1, 2.0)
+    assert trials_at_once(default, cpus=5) == (2, 2.0)
+    assert trials_at_once(default, cpus=64) == (6, 2.0)  # no more than there are trials
+    capped = spec(resources={"num_env_runners": 0, "max_concurrent_trials": 1})
+    assert trials_at_once(capped, cpus=16) == (1, 1.0)
+    assert estimated_seconds(capped, 1) == pytest.approx(2 * estimated_seconds(spec(), 2))
+
+
+def test_a_trial_larger_than_the_machine_gets_no_estimate():
+    text = plan(spec(algorithms=["PPO"], resources={}), cpus=2)  # RLlib's PPO: two EnvRunners, 3 CPUs
+    assert "trials at once: 0" in text
+    assert "a trial needs 3 CPUs and this machine has 2, so it cannot start here" in text
+
+
+def test_the_throughput_table_is_the_measured_file():
+    text = (REPO / THROUGHPUT_SOURCE).read_text()
+    measured = {name: float(value) for name, value in re.findall(r"^\| ([\w-]+) \| (\d+) \|", text, re.MULTILINE)}
+    assert {row: measured[row] for row in MEASURED_ENV_STEPS_PER_S} == MEASURED_ENV_STEPS_PER_S
+    assert set(THROUGHPUT_ROW) == set(ALGORITHMS)
+    assert set(THROUGHPUT_ROW.values()) <= set(MEASURED_ENV_STEPS_PER_S)
+
+
+@pytest.mark.parametrize(("seconds", "text"), [(42.4, "42 s"), (1000, "17 min"), (11_100, "3 h 05 min")])
+def test_durations_are_rounded_as_an_estimate_deserves(seconds, text):
+    assert format_duration(seconds) == text
