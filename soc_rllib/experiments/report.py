@@ -10,7 +10,9 @@
   (the trial's Tune config: its grid axes ``algorithm``, ``environment``, the
   grid keys and ``seed`` name its TRIAL, see ``spec.trial_key_of``; sampled
   ``search`` values make a row of their own) and ``result.json`` (JSON Lines,
-  one evaluation point per line with ``env_steps`` and ``eval_return``).
+  one evaluation point per line with the keys of ``result_keys``: ``env_steps``,
+  ``eval_return``, ``throughput/env_steps_per_s``, ...), and the trial's
+  ``checkpoint_*`` directories.
 
 Runs are grouped by their label pair (algorithm, environment); a restarted
 trial (several directories with the same trial key and labels) counts once,
@@ -24,9 +26,14 @@ V and AUC (see ``soc_rllib.experiments.metrics`` for the exact definitions
 and units) are taken over the complete runs only, as mean ± sample std
 (``ddof=1``); learning curves include partial runs up to where they got.
 
+The best trial of a group is its complete run with the highest V (the last
+evaluation return: Tune's ``metric``/``mode`` of the runner), named with its
+latest checkpoint.
+
 Outputs, in the experiment directory or ``out_dir``: ``report.md``,
-``report.csv`` (long format), ``curves_<environment>.png`` per environment
-and, when the spec names ``auc_versus``, ``auc_vs_<key>.png``.
+``report.csv`` (long format), ``trials.csv`` (one row per run: V, AUC, env
+steps/s, option duration, wall-clock, checkpoint), ``curves_<environment>.png``
+per environment and, when the spec names ``auc_versus``, ``auc_vs_<key>.png``.
 """
 
 from __future__ import annotations
@@ -43,6 +50,7 @@ from typing import Any
 import numpy as np
 
 from soc_rllib.experiments import metrics
+from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.spec import algorithm_label, trial_key_of
 
 SPEC_FILE = "experiment_spec.json"
@@ -56,6 +64,24 @@ METRICS = (METRIC_V, METRIC_AUC, METRIC_AUC_RAW)
 """Metric names in ``report.csv``: V, normalised AUC (return units), raw AUC (return x 1,000 env steps)."""
 
 CSV_COLUMNS = ("environment", "algorithm", "metric", "mean", "std", "n", "n_planned", "bold")
+TRIALS_FILE = "trials.csv"
+TRIAL_COLUMNS = (
+    "trial_key",
+    "environment",
+    "algorithm",
+    "seed",
+    "status",
+    "env_steps",
+    METRIC_V,
+    METRIC_AUC,
+    METRIC_AUC_RAW,
+    "env_steps_per_s",
+    "mean_option_duration_steps",
+    "wall_clock_s",
+    "checkpoint",
+)
+"""Columns of ``trials.csv``; V and AUC are empty for runs that did not complete."""
+CHECKPOINT_GLOB = "checkpoint_*"
 MISSING_CELL = "—"
 CURVE_POINTS = 201
 """Number of grid points on [0, budget] that the learning curves are resampled to."""
@@ -68,13 +94,14 @@ COMPLETE, PARTIAL, NO_RESULTS = "complete", "partial", "no results"
 
 @dataclass(frozen=True)
 class TrialRun:
-    """One Tune trial directory: its TRIAL dict and its evaluation points (env steps, return units)."""
+    """One Tune trial directory: its TRIAL dict, its evaluation points (env steps, return units), its results."""
 
     trial: dict[str, Any]
     directory: Path
     env_steps: np.ndarray
     eval_return: np.ndarray
     malformed_lines: int = 0
+    records: tuple[dict[str, Any], ...] = ()
 
     @property
     def trial_key(self) -> str:
@@ -102,6 +129,28 @@ class TrialRun:
             return NO_RESULTS
         return COMPLETE if self.last_env_steps >= budget_env_steps else PARTIAL
 
+    def _series(self, key: str) -> np.ndarray:
+        values = [_number(record.get(key)) for record in self.records]
+        finite = np.asarray([v for v in values if v is not None], dtype=float)
+        return finite[np.isfinite(finite)]
+
+    @property
+    def env_steps_per_s(self) -> float:
+        """Mean of the run's per-interval training throughput (env steps/s); NaN without one."""
+        series = self._series(keys.ENV_STEPS_PER_S)
+        return float(series.mean()) if series.size else float("nan")
+
+    def last(self, key: str) -> float:
+        """The last finite value of ``key`` in the run's results, NaN without one."""
+        series = self._series(key)
+        return float(series[-1]) if series.size else float("nan")
+
+    @property
+    def checkpoint(self) -> Path | None:
+        """The run's latest checkpoint directory (Tune numbers them in order), if it kept one."""
+        found = sorted(path for path in self.directory.glob(CHECKPOINT_GLOB) if path.is_dir())
+        return found[-1] if found else None
+
 
 @dataclass
 class Experiment:
@@ -126,18 +175,16 @@ def _number(value: Any) -> float | None:
     return float(value)
 
 
-def read_results(path: Path) -> tuple[np.ndarray, np.ndarray, int]:
-    """(env_steps, eval_return, malformed line count) of one ``result.json``.
+def read_results(path: Path) -> tuple[list[dict[str, Any]], int]:
+    """(the valid results, malformed line count) of one ``result.json``.
 
     A line is malformed when it is not a JSON object with a finite numeric
-    ``env_steps``; an absent or non-numeric ``eval_return`` reads as NaN.
-    Blank lines are skipped silently; an absent file gives empty arrays.
+    ``env_steps``. Blank lines are skipped silently; an absent file gives no results.
     """
-    steps: list[float] = []
-    returns: list[float] = []
+    records: list[dict[str, Any]] = []
     malformed = 0
     if not path.is_file():
-        return np.zeros(0), np.zeros(0), 0
+        return records, 0
     with path.open("r", encoding="utf-8", errors="replace") as handle:
         for line in handle:
             if not line.strip():
@@ -147,14 +194,22 @@ def read_results(path: Path) -> tuple[np.ndarray, np.ndarray, int]:
             except ValueError:
                 malformed += 1
                 continue
-            step = _number(record.get("env_steps")) if isinstance(record, dict) else None
+            step = _number(record.get(keys.ENV_STEPS)) if isinstance(record, dict) else None
             if step is None or not math.isfinite(step):
                 malformed += 1
                 continue
-            value = _number(record.get("eval_return"))
-            steps.append(step)
-            returns.append(float("nan") if value is None else value)
-    return np.asarray(steps, dtype=float), np.asarray(returns, dtype=float), malformed
+            records.append(record)
+    return records, malformed
+
+
+def _curve(records: Sequence[dict[str, Any]]) -> tuple[np.ndarray, np.ndarray]:
+    """(env steps, eval return) of the results; an absent or non-numeric ``eval_return`` reads as NaN."""
+    steps = [float(record[keys.ENV_STEPS]) for record in records]
+    returns = [_number(record.get(keys.EVAL_RETURN)) for record in records]
+    return (
+        np.asarray(steps, dtype=float),
+        np.asarray([float("nan") if value is None else value for value in returns], dtype=float),
+    )
 
 
 def _read_run(directory: Path, planned: Mapping[str, dict[str, Any]]) -> TrialRun | None:
@@ -172,8 +227,16 @@ def _read_run(directory: Path, planned: Mapping[str, dict[str, Any]]) -> TrialRu
     }
     if params.get("search"):  # each random-search sample is a row of its own
         trial = {**trial, "algorithm": algorithm_label(trial["algorithm"], params["search"])}
-    steps, returns, malformed = read_results(directory / RESULT_FILE)
-    return TrialRun(trial=trial, directory=directory, env_steps=steps, eval_return=returns, malformed_lines=malformed)
+    records, malformed = read_results(directory / RESULT_FILE)
+    steps, returns = _curve(records)
+    return TrialRun(
+        trial=trial,
+        directory=directory,
+        env_steps=steps,
+        eval_return=returns,
+        malformed_lines=malformed,
+        records=tuple(records),
+    )
 
 
 def _group_key(trial: dict[str, Any]) -> tuple[str, str, str]:
@@ -240,6 +303,17 @@ def load_experiment(experiment_dir: str | Path) -> Experiment:
 # ----------------------------------------------------------------------------- summaries
 
 
+def run_metric(run: TrialRun, metric: str, budget: float) -> float:
+    """V, normalised AUC or raw AUC of one run's evaluation curve over the budget (NaN without a finite point)."""
+    if metric == METRIC_V:
+        return metrics.final_return(run.env_steps, run.eval_return)
+    if metric == METRIC_AUC:
+        return metrics.auc_normalised(run.env_steps, run.eval_return, budget)
+    if metric == METRIC_AUC_RAW:
+        return metrics.auc_raw(run.env_steps, run.eval_return, budget)
+    raise ValueError(f"unknown metric {metric!r}; expected one of {METRICS}")
+
+
 def _seeds(seeds: Iterable[Any]) -> str:
     seeds = [str(seed) for seed in seeds]
     return ("seed " if len(seeds) == 1 else "seeds ") + ", ".join(seeds)
@@ -276,18 +350,14 @@ class GroupSummary:
 
     def samples(self, metric: str) -> list[float]:
         """Per complete seed: V, normalised AUC or raw AUC (NaN where the curve has no finite point)."""
-        budget = self.budget_env_steps
-        out = []
-        for run in self.complete:
-            if metric == METRIC_V:
-                out.append(metrics.final_return(run.env_steps, run.eval_return))
-            elif metric == METRIC_AUC:
-                out.append(metrics.auc_normalised(run.env_steps, run.eval_return, budget))
-            elif metric == METRIC_AUC_RAW:
-                out.append(metrics.auc_raw(run.env_steps, run.eval_return, budget))
-            else:
-                raise ValueError(f"unknown metric {metric!r}; expected one of {METRICS}")
-        return out
+        return [run_metric(run, metric, self.budget_env_steps) for run in self.complete]
+
+    @property
+    def best(self) -> TrialRun | None:
+        """The complete run with the highest V (the first of a tie), None when no complete run has a V."""
+        scored = [(run_metric(run, METRIC_V, self.budget_env_steps), run) for run in self.complete]
+        scored = [(v, run) for v, run in scored if math.isfinite(v)]
+        return max(scored, key=lambda pair: pair[0])[1] if scored else None
 
     def status_line(self) -> str:
         """E.g. ``SOC on DoorKey: 8/10 seeds complete, 1 partial (seed 3 at 60,000 env steps), 1 missing (seed 7)``."""
@@ -462,8 +532,31 @@ def _definitions(budget: float) -> str:
             "- Learning curves (`curves_*.png`): mean ± sample std over seeds of the curves resampled to "
             f"{CURVE_POINTS} points on [0, B]; partial runs contribute up to the env steps they reached."
         ),
+        (
+            "- **Best trial**: the complete run of a group with the highest V. "
+            f"`{TRIALS_FILE}` lists every run: V and AUC (complete runs only), env steps/s (the mean of the "
+            "run's per-interval training throughput, evaluation excluded), the mean option duration in steps "
+            "at its last report (SOC, OC, SAC), its wall-clock seconds (Tune's `time_total_s`) and its latest "
+            "checkpoint."
+        ),
     ]
     return "\n".join(paragraphs)
+
+
+def _best_table(groups: Sequence[GroupSummary]) -> str:
+    """Per (environment, algorithm): the complete run with the highest V and its latest checkpoint."""
+    lines = ["| environment | algorithm | seed | V | checkpoint |", "|---|---|---|---|---|"]
+    for g in groups:
+        best = g.best
+        if best is None:
+            lines.append(f"| {_escape(g.environment)} | {_escape(g.algorithm)} | {MISSING_CELL} | {MISSING_CELL} | |")
+            continue
+        value = run_metric(best, METRIC_V, g.budget_env_steps)
+        checkpoint = f"`{best.checkpoint}`" if best.checkpoint else "no checkpoint kept"
+        lines.append(
+            f"| {_escape(g.environment)} | {_escape(g.algorithm)} | {best.seed} | {value:.3f} | {checkpoint} |"
+        )
+    return "\n".join(lines)
 
 
 def _markdown(experiment: Experiment, rows: list[MetricRow], groups: list[GroupSummary], envs, algs, figures) -> str:
@@ -504,6 +597,7 @@ def _markdown(experiment: Experiment, rows: list[MetricRow], groups: list[GroupS
         notes.append(f"{experiment.unplanned_runs} run(s) not listed in {SPEC_FILE} included.")
     if notes:
         out.extend(["", *(f"- {note}" for note in notes)])
+    out.extend(["", "## Best trial per group", "", _best_table(groups)])
     out.extend(["", "## Definitions", "", _definitions(experiment.budget_env_steps)])
     if figures:
         out.extend(["", "## Figures", "", *(f"- `{path.name}`" for path in figures)])
@@ -535,6 +629,36 @@ def write_csv(rows: Sequence[MetricRow], path: Path) -> Path:
                     "true" if r.bold else "false",
                 ]
             )
+    return path
+
+
+def write_trials_csv(groups: Sequence[GroupSummary], path: Path) -> Path:
+    """One line per run (``TRIAL_COLUMNS``); NaN and what a run does not have as empty fields."""
+    with path.open("w", newline="", encoding="utf-8") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(TRIAL_COLUMNS)
+        for g in groups:
+            for run in g.runs:
+                status = run.status(g.budget_env_steps)
+                scores = [
+                    _csv_number(run_metric(run, metric, g.budget_env_steps)) if status == COMPLETE else ""
+                    for metric in METRICS
+                ]
+                writer.writerow(
+                    [
+                        run.trial_key,
+                        g.environment,
+                        g.algorithm,
+                        run.seed,
+                        status,
+                        int(run.last_env_steps) if run.env_steps.size else "",
+                        *scores,
+                        _csv_number(run.env_steps_per_s),
+                        _csv_number(run.last(keys.MEAN_OPTION_DURATION)),
+                        _csv_number(run.last(keys.WALL_CLOCK_S)),
+                        run.checkpoint or "",
+                    ]
+                )
     return path
 
 
@@ -703,8 +827,8 @@ def plot_auc_versus(
 def build_report(experiment_dir: str | Path, out_dir: str | Path | None = None) -> Report:
     """Load an experiment directory, compute V and AUC, write the report files, return a ``Report``.
 
-    Writes ``report.md``, ``report.csv``, ``curves_<environment>.png`` per
-    environment and, when the spec sets ``auc_versus``, ``auc_vs_<key>.png`` into
+    Writes ``report.md``, ``report.csv``, ``trials.csv``, ``curves_<environment>.png``
+    per environment and, when the spec sets ``auc_versus``, ``auc_vs_<key>.png`` into
     ``out_dir`` (default: the experiment directory; created when missing).
     """
     experiment = load_experiment(experiment_dir)
@@ -733,6 +857,11 @@ def build_report(experiment_dir: str | Path, out_dir: str | Path | None = None) 
     md_path = target / "report.md"
     md_path.write_text(markdown, encoding="utf-8")
     csv_path = write_csv(rows, target / "report.csv")
+    trials_path = write_trials_csv(groups, target / TRIALS_FILE)
     return Report(
-        markdown=markdown, rows=rows, groups=groups, paths=[md_path, csv_path, *figures], experiment=experiment
+        markdown=markdown,
+        rows=rows,
+        groups=groups,
+        paths=[md_path, csv_path, trials_path, *figures],
+        experiment=experiment,
     )

@@ -9,7 +9,16 @@ from pathlib import Path
 
 import pytest
 
-from soc_rllib.experiments.report import MetricRow, build_report, format_table, load_experiment, safe_label
+from soc_rllib.experiments import result_keys as keys
+from soc_rllib.experiments.report import (
+    TRIAL_COLUMNS,
+    TRIALS_FILE,
+    MetricRow,
+    build_report,
+    format_table,
+    load_experiment,
+    safe_label,
+)
 from soc_rllib.experiments.spec import trial_key
 
 BUDGET = 2000
@@ -198,6 +207,7 @@ def test_build_report_figures(experiment: Path, tmp_path: Path):
         [
             "report.md",
             "report.csv",
+            "trials.csv",
             "curves_MovingBandits-v0_num_goals_2.png",
             "curves_MovingBandits-v0_num_goals_5.png",
             "auc_vs_num_goals.png",
@@ -227,7 +237,57 @@ def test_missing_algorithm_renders_dashes_and_no_auc_figure(tmp_path: Path):
     assert "| OC | — | — |" in lines
     assert "| SOC | 1.00 ± 0.00 | 0.75 ± 0.00 |" in lines  # zero variance, no opponent: not bold
     assert "- OC on MiniGrid-DoorKey-6x6-v0: 0/2 seeds complete, 2 missing (seeds 0, 1)" in lines
-    assert sorted(p.name for p in report.paths) == ["curves_MiniGrid-DoorKey-6x6-v0.png", "report.csv", "report.md"]
+    assert sorted(p.name for p in report.paths) == [
+        "curves_MiniGrid-DoorKey-6x6-v0.png",
+        "report.csv",
+        "report.md",
+        "trials.csv",
+    ]
+
+
+def test_trials_csv_and_the_best_trial_of_each_group(experiment: Path):
+    # SOC seed 2 on env A (V = 1.0) with its throughput, option duration and wall-clock at each report.
+    best = experiment / "soc_a_2"
+    reports = [(0, 0.0, 100.0, 3.0, 10.0), (1000, 1.0, 300.0, 5.0, 20.0), (2000, 1.0, 200.0, 4.0, 30.0)]
+    (best / "result.json").write_text(
+        "".join(
+            json.dumps(
+                {
+                    keys.ENV_STEPS: steps,
+                    keys.EVAL_RETURN: value,
+                    keys.ENV_STEPS_PER_S: rate,
+                    keys.MEAN_OPTION_DURATION: duration,
+                    keys.WALL_CLOCK_S: wall,
+                }
+            )
+            + "\n"
+            for steps, value, rate, duration, wall in reports
+        )
+    )
+    for name in ("checkpoint_000000", "checkpoint_000001"):
+        (best / name).mkdir()
+    # A partial run with the highest return of its group, which a best trial must not be.
+    (experiment / "soc_b_2" / "result.json").write_text(f"{line(0, 0.0)}\n{line(1000, 0.99)}\n")
+    report = build_report(experiment)
+
+    with (experiment / TRIALS_FILE).open() as handle:
+        reader = csv.DictReader(handle)
+        assert tuple(reader.fieldnames) == TRIAL_COLUMNS
+        rows = {row["trial_key"]: row for row in reader}
+    assert len(rows) == 11  # every run once; the missing trial has no row
+    row = rows[trial_key("SOC", ENV_A, 2)]
+    assert (row["status"], row["env_steps"], float(row["V"]), float(row["AUC"])) == ("complete", "2000", 1.0, 0.75)
+    assert float(row["env_steps_per_s"]) == pytest.approx(200.0)  # the mean of the three intervals
+    assert (float(row["mean_option_duration_steps"]), float(row["wall_clock_s"])) == (4.0, 30.0)  # the last report
+    assert row["checkpoint"] == str(best / "checkpoint_000001")
+    partial = rows[trial_key("SOC", ENV_B, 2)]
+    assert (partial["status"], partial["env_steps"], partial["V"], partial["AUC"]) == ("partial", "1000", "", "")
+    assert rows[trial_key("OC", ENV_B, 1)]["status"] == "no results"
+
+    lines = report.markdown.splitlines()
+    assert f"| {ENV_A} | SOC | 2 | 1.000 | `{best / 'checkpoint_000001'}` |" in lines
+    assert f"| {ENV_A} | OC | 2 | 0.300 | no checkpoint kept |" in lines
+    assert f"| {ENV_B} | SOC | 1 | 0.700 | no checkpoint kept |" in lines
 
 
 def test_format_table_and_safe_label():

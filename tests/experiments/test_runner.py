@@ -21,7 +21,7 @@ from tensorboardX.proto import event_pb2
 from soc_rllib.algorithms.soc.soc_learner import INTER_Q_LOSS, INTRA_Q_LOSS, POLICY_LOSS, TERMINATION_LOSS
 from soc_rllib.experiments import SpecError, build_report, load_spec, run_experiment
 from soc_rllib.experiments import result_keys as keys
-from soc_rllib.experiments.report import load_experiment
+from soc_rllib.experiments.report import TRIALS_FILE, load_experiment
 from soc_rllib.experiments.spec import build_algorithm_config
 
 BUDGET = 2000
@@ -186,3 +186,12 @@ def test_every_trial_reports_its_learner_option_and_throughput_series(ray_sessio
             assert [step for step, _ in series] == steps, key
             assert [value for _, value in series] == pytest.approx(values, rel=1e-6), key
         assert all(float(row[keys.ENV_STEPS_PER_S]) > 0 for row in rows)
+
+    with (summary.experiment_dir / TRIALS_FILE).open() as handle:
+        trials = {row["algorithm"]: row for row in csv.DictReader(handle)}
+    assert {row["status"] for row in trials.values()} == {"complete"}
+    for row in trials.values():
+        assert float(row["env_steps_per_s"]) > 0 and float(row["wall_clock_s"]) > 0
+        assert math.isfinite(float(row["V"])) and Path(row["checkpoint"]).is_dir()
+        assert row["checkpoint"] in summary.report.markdown  # the best (only) trial of its group
+    assert float(trials["SOC"]["mean_option_duration_steps"]) >= 1 and trials["A2C"]["mean_option_duration_steps"] == ""
