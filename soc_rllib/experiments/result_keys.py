@@ -2,7 +2,7 @@
 
 These are the columns of a trial's ``progress.csv``, the fields of its
 ``result.json`` lines and its TensorBoard tags (``ray/tune/<key>``); the
-runner, the report and ``tune_configs/README.md`` use the names defined here.
+runner and the report use the names defined here, and the README lists them.
 
 A trial reports once per evaluation point (every ``evaluation.interval_env_steps``
 env steps), not once per training iteration: 50 lines for 500k env steps at the
