@@ -61,9 +61,16 @@ from soc_rllib.algorithms.a2c.a2c import A2CConfig
 from soc_rllib.algorithms.a2c.a2c_learner import MEAN_ADVANTAGE_KEY, MEAN_VALUE_KEY
 from soc_rllib.algorithms.soc.soc import NUM_TRANSITIONS_TRAINED_LIFETIME, OPTION_STATS, SOCConfig
 from soc_rllib.algorithms.soc.soc_learner import (
+    ALPHA,
+    ALPHA_COMPONENT,
+    ALPHA_LOSS,
     COMPONENTS,
     INTER_Q_LOSS,
     INTRA_Q_LOSS,
+    MEAN_BETA,
+    MEAN_INTER_Q,
+    MEAN_INTRA_Q,
+    POLICY_ENTROPY,
     POLICY_LOSS,
     TERMINATION_LOSS,
 )
@@ -119,11 +126,11 @@ SOC_LEARNER_METRICS = (
     INTRA_Q_LOSS,
     POLICY_LOSS,
     TERMINATION_LOSS,
-    "mean_inter_q",
-    "mean_intra_q",
-    "policy_entropy",
-    "mean_beta",
-    "alpha",
+    MEAN_INTER_Q,
+    MEAN_INTRA_Q,
+    POLICY_ENTROPY,
+    MEAN_BETA,
+    ALPHA,
 )
 A2C_LEARNER_METRICS = (POLICY_LOSS_KEY, VF_LOSS_KEY, ENTROPY_KEY, MEAN_ADVANTAGE_KEY, MEAN_VALUE_KEY)
 PPO_LEARNER_METRICS = (
@@ -153,6 +160,9 @@ def learner_metrics(config: AlgorithmConfig) -> tuple[str, ...]:
                 for mechanism in range(config.num_mechanisms)
             ]
         optimizers = COMPONENTS
+        if config.target_entropy is not None:  # a learned temperature: its loss and optimizer
+            names.append(ALPHA_LOSS)
+            optimizers = (*COMPONENTS, ALPHA_COMPONENT)
     elif isinstance(config, A2CConfig):
         names, optimizers = list(A2C_LEARNER_METRICS), (DEFAULT_OPTIMIZER,)
     elif isinstance(config, PPOConfig):

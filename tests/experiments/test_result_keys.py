@@ -128,6 +128,7 @@ def learner_names_logged(config, iterations: int = 3) -> tuple[set[str], set[str
     "make_config",
     [
         pytest.param(fast_config, id="SOC"),
+        pytest.param(lambda: fast_config(target_entropy="auto"), id="SOC-learned-alpha"),
         pytest.param(lambda: fast_config(OCConfig), id="OC"),
         pytest.param(lambda: fast_config(SACRecurrentConfig), id="SAC"),
         pytest.param(

@@ -27,7 +27,15 @@ POLICY_LOSS = "policy_loss"
 TERMINATION_LOSS = "termination_loss"
 ALPHA_LOSS = "alpha_loss"
 LOSS_NAMES = (INTER_Q_LOSS, INTRA_Q_LOSS, POLICY_LOSS, TERMINATION_LOSS, ALPHA_LOSS)
+MEAN_INTER_Q = "mean_inter_q"
+MEAN_INTRA_Q = "mean_intra_q"
+POLICY_ENTROPY = "policy_entropy"
+MEAN_BETA = "mean_beta"
 ALPHA = "alpha"
+"""The entropy temperature, mean over options (learned or fixed)."""
+COMPONENTS = ("critic", "actor", "termination")
+ALPHA_COMPONENT = "alpha"
+"""Optimizer names: one per component; ``alpha`` only when the temperature is learned."""
 
 
 def gather_last(values: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
@@ -167,9 +175,9 @@ class SOCTorchLearner(TorchLearner):
     @override(TorchLearner)
     def configure_optimizers_for_module(self, module_id: str, config=None) -> None:
         module = self._module[module_id]
-        networks = {"critic": module.critics, "actor": module.policy, "termination": module.termination}
+        networks = dict(zip(COMPONENTS, (module.critics, module.policy, module.termination)))
         if module.learns_alpha:
-            networks["alpha"] = module.temperature
+            networks[ALPHA_COMPONENT] = module.temperature
         for component, network in networks.items():
             params = self.get_parameters(network)
             self.register_optimizer(
@@ -190,10 +198,10 @@ class SOCTorchLearner(TorchLearner):
         metrics = {name: terms[name] for name in LOSS_NAMES if name in terms}
         metrics.update(
             {
-                "mean_inter_q": losses.masked_mean(terms["q_psi_taken"][0].detach(), mask),
-                "mean_intra_q": losses.masked_mean(terms["q_phi_taken"][0].detach(), mask),
-                "policy_entropy": losses.masked_mean(terms["entropy"].detach(), mask),
-                "mean_beta": losses.masked_mean(terms["beta_next"].detach(), mask),
+                MEAN_INTER_Q: losses.masked_mean(terms["q_psi_taken"][0].detach(), mask),
+                MEAN_INTRA_Q: losses.masked_mean(terms["q_phi_taken"][0].detach(), mask),
+                POLICY_ENTROPY: losses.masked_mean(terms["entropy"].detach(), mask),
+                MEAN_BETA: losses.masked_mean(terms["beta_next"].detach(), mask),
                 ALPHA: terms["alpha_per_option"].mean(),
             }
         )
