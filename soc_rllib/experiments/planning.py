@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping
 
-from soc_rllib.experiments.spec import ExperimentSpec, Trial, build_algorithm_config
+from soc_rllib.experiments.spec import ExperimentSpec, Trial, build_algorithm_config, evaluation_mode
 
 THROUGHPUT_SOURCE = "benchmarks/results/throughput.md"
 MEASURED_ENV_STEPS_PER_S: Mapping[str, float] = {
@@ -84,7 +84,10 @@ def plan(spec: ExperimentSpec, cpus: int | None = None) -> str:
         f"  trials: {spec.num_trials} ({len(algorithms)} algorithms x {len(environments)} environments"
         f" x {len(seeds)} seeds" + (f" x {spec.search.num_samples} samples" if spec.search else "") + ")",
         f"  env steps: {spec.budget_env_steps:,} per trial, {spec.total_env_steps:,} in total",
-        f"  evaluation: every {spec.eval_interval_env_steps:,} env steps, {spec.eval_episodes} episodes",
+        (
+            f"  evaluation: every {spec.eval_interval_env_steps:,} env steps, {spec.eval_episodes} episodes, "
+            f"{evaluation_mode(spec.eval_explore)}"
+        ),
         f"  algorithms: {', '.join(algorithms)}",
         f"  environments: {', '.join(environments)}",
         f"  trials at once: {at_once} (up to {per_trial:g} CPUs per trial, {cpus} CPUs on this machine{cap})",

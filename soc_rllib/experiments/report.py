@@ -51,7 +51,7 @@ import numpy as np
 
 from soc_rllib.experiments import metrics
 from soc_rllib.experiments import result_keys as keys
-from soc_rllib.experiments.spec import algorithm_label, trial_key_of
+from soc_rllib.experiments.spec import algorithm_label, evaluation_mode, trial_key_of
 
 SPEC_FILE = "experiment_spec.json"
 PARAMS_FILE = "params.json"
@@ -167,6 +167,7 @@ class Experiment:
     ignored_dirs: list[Path] = field(default_factory=list)
     duplicate_dirs: list[Path] = field(default_factory=list)
     unplanned_runs: int = 0
+    eval_explore: bool | None = None
 
 
 def _number(value: Any) -> float | None:
@@ -291,6 +292,7 @@ def load_experiment(experiment_dir: str | Path) -> Experiment:
         budget_env_steps=budget,
         auc_versus=spec.get("auc_versus") or None,
         planned=planned,
+        eval_explore=spec.get("eval_explore"),
         runs=runs,
         missing=missing,
         malformed_lines=malformed,
@@ -566,6 +568,8 @@ def _markdown(experiment: Experiment, rows: list[MetricRow], groups: list[GroupS
         f"# {experiment.name}",
         "",
         f"Budget: {experiment.budget_env_steps:,.0f} env steps. {n_complete}/{n_planned} planned trials complete.",
+        "",
+        f"Evaluation: {evaluation_mode(experiment.eval_explore)}.",
         "",
         "## V and normalised AUC (return units)",
         "",

@@ -139,6 +139,8 @@ def write_spec(spec: ExperimentSpec, experiment_dir: Path) -> None:
         "source": spec.source,
         "budget_env_steps": spec.budget_env_steps,
         "auc_versus": spec.auc_versus,
+        "eval_episodes": spec.eval_episodes,
+        "eval_explore": spec.eval_explore,
         "trials": [trial.to_dict() for trial in spec.trials],
     }
     (experiment_dir / SPEC_FILE).write_text(json.dumps(document, indent=1))
@@ -160,6 +162,7 @@ def _new_tuner(spec: ExperimentSpec, trainable, storage: Path, verbose: int):
         "budget_env_steps": spec.budget_env_steps,
         "eval_interval_env_steps": spec.eval_interval_env_steps,
         "eval_episodes": spec.eval_episodes,
+        "eval_explore": spec.eval_explore,
         "resources": spec.resources,
         "checkpoint_every_evaluations": spec.checkpoint_every_evaluations,
         "grid_keys": list(spec.grid),
@@ -227,7 +230,11 @@ def _trial_config(config: dict[str, Any], trials: dict[str, dict[str, Any]]):
     run = config["run"]
     trial = Trial.from_dict(trials[trial_key_of(config)])
     algo_config = build_algorithm_config(
-        trial, resources=run["resources"], eval_episodes=run["eval_episodes"], sampled=config.get("search")
+        trial,
+        resources=run["resources"],
+        eval_episodes=run["eval_episodes"],
+        eval_explore=run.get("eval_explore", True),
+        sampled=config.get("search"),
     )
     return trial, run, algo_config
 

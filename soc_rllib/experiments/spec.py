@@ -93,6 +93,7 @@ class ExperimentSpec:
     eval_interval_env_steps: int
     eval_episodes: int
     trials: tuple[Trial, ...]
+    eval_explore: bool = True
     algorithm_labels: tuple[str, ...] = ()
     environment_labels: tuple[str, ...] = ()
     seeds: tuple[int, ...] = ()
@@ -146,11 +147,14 @@ def parse_spec(document: Any, *, source: str = "<spec>", smoke: bool = False) ->
     name = _check_name(source, "name", document["name"])
     budget = _positive_int(source, "budget_env_steps", document["budget_env_steps"])
     evaluation = _mapping(source, "evaluation", document.get("evaluation", {}))
-    _check_keys(source, "evaluation", evaluation, ("interval_env_steps", "episodes"))
+    _check_keys(source, "evaluation", evaluation, ("interval_env_steps", "episodes", "explore"))
     interval = _positive_int(
         source, "evaluation.interval_env_steps", evaluation.get("interval_env_steps", max(1, budget // 10))
     )
     episodes = _positive_int(source, "evaluation.episodes", evaluation.get("episodes", 10))
+    explore = evaluation.get("explore", True)
+    if not isinstance(explore, bool):
+        raise SpecError(f"{source}: evaluation.explore: must be true (sample as in training) or false (greedy)")
     seeds = _seeds(source, document["seeds"])
     algorithms = _algorithms(source, document["algorithms"])
     environments = _environments(source, document["environments"])
@@ -181,6 +185,7 @@ def parse_spec(document: Any, *, source: str = "<spec>", smoke: bool = False) ->
         budget_env_steps=budget,
         eval_interval_env_steps=interval,
         eval_episodes=episodes,
+        eval_explore=explore,
         trials=trials,
         algorithm_labels=tuple(entry["label"] for entry in algorithms),
         environment_labels=tuple(entry["label"] for entry in environments),
@@ -201,7 +206,12 @@ def parse_spec(document: Any, *, source: str = "<spec>", smoke: bool = False) ->
 
 
 def build_algorithm_config(
-    trial: Trial, *, resources: Mapping[str, int], eval_episodes: int, sampled: Mapping[str, Any] | None = None
+    trial: Trial,
+    *,
+    resources: Mapping[str, int],
+    eval_episodes: int,
+    eval_explore: bool = True,
+    sampled: Mapping[str, Any] | None = None,
 ):
     """The RLlib config of one trial: preset, environment, overrides, resources, seed, evaluation."""
     config_class, fixed = ALGORITHMS[trial.algorithm_name]
@@ -220,11 +230,21 @@ def build_algorithm_config(
         evaluation_duration=eval_episodes,
         evaluation_duration_unit="episodes",
         evaluation_num_env_runners=0,
+        # explore=True samples actions (and SOC's options and beta) as in training; False acts greedily.
+        evaluation_config={"explore": eval_explore},
     )
     return config
 
 
 EVALUATE_ONLY_WHEN_ASKED = 10**9
+
+
+def evaluation_mode(explore: bool | None) -> str:
+    """How the evaluation episodes acted: ``evaluation.explore`` of the experiment file."""
+    if explore is None:
+        return "mode not recorded (an experiment written before evaluation.explore existed: sampled)"
+    return "sampled actions, options and terminations, as in training" if explore else "greedy (explore=False)"
+
 
 TOP_LEVEL_KEYS = (
     "name",
@@ -318,7 +338,11 @@ def _validate_each(spec: ExperimentSpec) -> None:
         for sampled in _search_corners(spec.search):
             try:
                 build_algorithm_config(
-                    trial, resources=spec.resources, eval_episodes=spec.eval_episodes, sampled=sampled
+                    trial,
+                    resources=spec.resources,
+                    eval_episodes=spec.eval_episodes,
+                    eval_explore=spec.eval_explore,
+                    sampled=sampled,
                 ).validate()
             except (ValueError, TypeError) as error:
                 where = f"algorithm {trial.algorithm!r} on environment {trial.environment!r}"

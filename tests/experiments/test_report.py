@@ -63,7 +63,13 @@ def write_trial(root: Path, name: str, spec_trial: dict, lines: list[str] | None
 
 
 def write_spec(root: Path, trials: list[dict], auc_versus: str | None) -> None:
-    spec = {"name": "synthetic", "budget_env_steps": BUDGET, "auc_versus": auc_versus, "trials": trials}
+    spec = {
+        "name": "synthetic",
+        "budget_env_steps": BUDGET,
+        "auc_versus": auc_versus,
+        "eval_explore": False,
+        "trials": trials,
+    }
     (root / "experiment_spec.json").write_text(json.dumps(spec))
 
 
@@ -155,6 +161,7 @@ def test_build_report_markdown(experiment: Path):
     text = (experiment / "report.md").read_text()
     assert text == report.markdown
     lines = text.splitlines()
+    assert "Evaluation: greedy (explore=False)." in lines
     header = f"| | {ENV_A} V | {ENV_A} AUC | {ENV_B} V | {ENV_B} AUC |"
     assert header in lines
     soc_row = next(x for x in lines if x.startswith("| SOC |") and "AUC" not in x)

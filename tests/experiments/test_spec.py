@@ -49,6 +49,17 @@ def test_trial_configs_carry_the_overrides_seed_and_evaluation():
     assert config.env_config == {"num_goals": 5}
     assert config.evaluation_duration == 3 and config.evaluation_duration_unit == "episodes"
     assert not config.state_abstraction
+    assert spec.eval_explore and config.evaluation_config["explore"] is True  # the default: sampled, as in training
+
+
+def test_evaluation_explore_false_makes_the_evaluation_greedy():
+    spec = parse_spec(with_changes(evaluation={"interval_env_steps": 500, "episodes": 3, "explore": False}))
+    trial = spec.trials[0]
+    config = build_algorithm_config(
+        trial, resources=spec.resources, eval_episodes=spec.eval_episodes, eval_explore=spec.eval_explore
+    )
+    assert config.evaluation_config["explore"] is False
+    assert config.get_evaluation_config_object().explore is False
 
 
 def test_a_preset_sets_the_domain_hyperparameters():
@@ -65,6 +76,7 @@ def test_a_preset_sets_the_domain_hyperparameters():
         ({"environments": ["MiniGrid-Nowhere-v0"]}, ["environments[0]", "MiniGrid-Nowhere-v0"]),
         ({"budget": 10}, ["unknown key 'budget'", "budget_env_steps"]),
         ({"evaluation": {"every": 5}}, ["evaluation", "'every'", "interval_env_steps"]),
+        ({"evaluation": {"explore": "yes"}}, ["evaluation.explore", "true", "greedy"]),
         ({"budget_env_steps": "lots"}, ["budget_env_steps", "integer"]),
         ({"seeds": []}, ["seeds", "non-empty list"]),
         ({"seeds": [0, 0]}, ["seeds", "twice"]),
