@@ -3,9 +3,11 @@
 The estimate divides each trial's budget by its algorithm's training
 throughput measured on the project's two-core machine
 (``benchmarks/results/throughput.md``, MiniGrid-DoorKey-6x6, each algorithm's
-default EnvRunners) and the sum by the trials that run at once. It counts
-training only (not evaluation or checkpoints) and holds for that machine:
-another machine, environment or replay ratio gives another time.
+default EnvRunners, both cores busy) and scales the sum by the CPUs the
+experiment keeps busy (trials at once x CPUs per trial) against those two:
+two one-CPU trials at once take about as long as one two-CPU trial after the
+other. It counts training only (not evaluation or checkpoints) and holds for
+that machine: another machine, environment or replay ratio gives another time.
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ MEASURED_ENV_STEPS_PER_S: Mapping[str, float] = {
     "PPO-LSTM": 78,
 }
 """Training env steps/s per row of ``THROUGHPUT_SOURCE`` (a test checks that the two agree)."""
+MEASURED_CPUS = 2
+"""The CPUs that every row of ``THROUGHPUT_SOURCE`` kept busy."""
 THROUGHPUT_ROW: Mapping[str, str] = {
     "SOC": "SOC",
     "OC": "OC",
@@ -49,13 +53,13 @@ def trials_at_once(spec: ExperimentSpec, cpus: int) -> tuple[int, float]:
     return min(fit, spec.num_trials, spec.max_concurrent_trials or spec.num_trials), per_trial
 
 
-def estimated_seconds(spec: ExperimentSpec, at_once: int) -> float:
-    """Training seconds of the whole experiment on the measured machine, ``at_once`` trials in parallel."""
+def estimated_seconds(spec: ExperimentSpec, at_once: int, cpus_per_trial: float) -> float:
+    """Training seconds of the whole experiment, ``at_once`` trials of ``cpus_per_trial`` CPUs in parallel."""
     samples = spec.search.num_samples if spec.search else 1
     serial = sum(
         spec.budget_env_steps / MEASURED_ENV_STEPS_PER_S[THROUGHPUT_ROW[trial.algorithm_name]] for trial in spec.trials
     )
-    return samples * serial / at_once
+    return samples * serial * MEASURED_CPUS / (at_once * cpus_per_trial)
 
 
 def format_duration(seconds: float) -> str:
@@ -98,7 +102,7 @@ def plan(spec: ExperimentSpec, cpus: int | None = None) -> str:
             for name in dict.fromkeys(trial.algorithm_name for trial in spec.trials)
         )
         lines.append(
-            f"  estimated wall-clock: {format_duration(estimated_seconds(spec, at_once))} of training "
+            f"  estimated wall-clock: {format_duration(estimated_seconds(spec, at_once, per_trial))} of training "
             f"(an estimate for the two-core machine of {THROUGHPUT_SOURCE}: {rates} env steps/s on "
             "MiniGrid-DoorKey-6x6; evaluation and checkpoints not counted)"
         )

@@ -39,8 +39,9 @@ def test_the_plan_states_trials_env_steps_trials_at_once_and_the_estimate():
     assert "trials: 6 (2 algorithms x 1 environments x 3 seeds)" in text
     assert "50,400 per trial, 302,400 in total" in text
     assert "trials at once: 2 (up to 1 CPUs per trial, 2 CPUs on this machine)" in text
-    # 3 SOC trials at 504 env steps/s and 3 A2C trials at 562, two at a time.
-    seconds = (3 * 50_400 / 504 + 3 * 50_400 / 562) / 2
+    # 3 SOC trials at 504 env steps/s and 3 A2C trials at 562, measured on both cores: two one-CPU
+    # trials at a time keep the same two cores busy, so they take as long as the trials one after another.
+    seconds = 3 * 50_400 / 504 + 3 * 50_400 / 562
     assert f"estimated wall-clock: {format_duration(seconds)} of training" in text
     assert THROUGHPUT_SOURCE in text and "SOC 504, A2C 562 env steps/s" in text
 
@@ -53,7 +54,8 @@ def test_trials_at_once_follow_cpus_and_the_concurrency_cap():
     assert trials_at_once(default, cpus=64) == (6, 2.0)  # no more than there are trials
     capped = spec(resources={"num_env_runners": 0, "max_concurrent_trials": 1})
     assert trials_at_once(capped, cpus=16) == (1, 1.0)
-    assert estimated_seconds(capped, 1) == pytest.approx(2 * estimated_seconds(spec(), 2))
+    assert estimated_seconds(capped, 1, 1.0) == pytest.approx(2 * estimated_seconds(spec(), 2, 1.0))
+    assert estimated_seconds(default, 1, 2.0) == pytest.approx(estimated_seconds(spec(), 2, 1.0))
 
 
 def test_a_trial_larger_than_the_machine_gets_no_estimate():
