@@ -1,5 +1,6 @@
 # Issue 12 screen: which departures from the thesis make SOC learn DoorKey (cheap version, DoorKey-5x5).
-# Each row adds one change (or a named pair) to the row above; all rows start from the thesis preset.
+# Each row adds one change (or a named pair) to the row above; all rows start from the thesis's values
+# (preset minigrid-doorkey-thesis), so row 5 is the library's default and row 6 differs from it in xi only.
 name: study_doorkey_screen
 description: SOC on MiniGrid-DoorKey-5x5, thesis preset plus cumulative changes, 3 seeds, 100k env steps.
 algorithms:
@@ -16,7 +17,7 @@ algorithms:
     label: "6 +xi 0.01"
     training: {gamma: 0.99, td_lambda: 0.9, tau: 0.05, target_entropy: auto, option_value: policy, termination_margin: 0.01}
 environments:
-  - {name: MiniGrid-DoorKey-5x5-v0, label: DoorKey-5x5, preset: minigrid-doorkey}
+  - {name: MiniGrid-DoorKey-5x5-v0, label: DoorKey-5x5, preset: minigrid-doorkey-thesis}
 seeds: [0, 1, 2]
 budget_env_steps: 100000
 evaluation: {interval_env_steps: 10000, episodes: 10}

@@ -1,12 +1,21 @@
-"""Per-domain hyperparameters of the thesis (Tables 5.2-5.5): the one source of truth.
+"""Per-domain hyperparameters: the one source of truth for presets and for SOC's departures from the thesis.
 
-The thesis used the same values for SOC, OC, A2C and A2C-RIM "when they
-applied"; each algorithm's config takes the keys it knows from here.
+``THESIS_COMMON`` and ``THESIS_DOMAINS`` are the thesis's Tables 5.2-5.5. The
+thesis used the same values for SOC, OC, A2C and A2C-RIM "when they applied";
+each algorithm's config takes the keys it knows from a preset.
+
+``DEPARTURES`` lists every setting whose library default differs from the
+thesis, with the thesis's value and the measured reason (the study of issue 12,
+``benchmarks/results/doorkey_study.md``). ``preset("minigrid-doorkey")`` is the
+thesis's domain values with the library's settings; ``preset("minigrid-doorkey-thesis")``
+is the thesis's values throughout, so a user can run either.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from types import MappingProxyType
+from typing import Any
 
 # Shared by every domain unless a table says otherwise (Tables 5.2-5.5).
 THESIS_COMMON = MappingProxyType(
@@ -20,7 +29,7 @@ THESIS_COMMON = MappingProxyType(
     }
 )
 
-PRESETS = MappingProxyType(
+THESIS_DOMAINS = MappingProxyType(
     {
         "minigrid-empty": {"env": "MiniGrid-Empty-Random-6x6-v0", "lr": 3e-4, "alpha": 5e-3},
         "minigrid-multiroom": {"env": "MiniGrid-MultiRoom-N2-S4-v0", "lr": 5e-4, "alpha": 1e-3},
@@ -38,8 +47,81 @@ PRESETS = MappingProxyType(
 )
 
 
+@dataclass(frozen=True)
+class Departure:
+    """A library default that differs from the thesis: its value, the thesis's, and why (measured)."""
+
+    value: Any
+    thesis: Any
+    reason: str
+
+
+DEPARTURES = MappingProxyType(
+    {
+        "gamma": Departure(
+            0.99,
+            0.95,
+            "with 0.95 the values of states a random policy needs ~100 steps from the goal are ~0.006, below "
+            "the critics' noise; 0.99 together with td_lambda learns DoorKey-5x5 (study rows 1 -> 2)",
+        ),
+        "td_lambda": Departure(
+            0.9,
+            0.0,
+            "one-step targets move a sparse reward back one step per target-network lag; Q(lambda) along the "
+            "replayed sequence carries it back in one update (study rows 1 -> 2, changed with gamma)",
+        ),
+        "tau": Departure(
+            0.05,
+            0.005,
+            "with one update per 40 env steps, tau 0.005 lags the targets ~200 updates (~8,000 env steps) "
+            "behind the critics; 0.05 lags ~20 (study row 3, changed with target_entropy)",
+        ),
+        "target_entropy": Departure(
+            "auto",
+            None,
+            "a fixed alpha is tied to the scale of the values, which changes by orders of magnitude with gamma "
+            "and the domain; a learned alpha per option holds the policy entropy at half the uniform one's "
+            "(study row 3, changed with tau)",
+        ),
+        "option_value": Departure(
+            "policy",
+            "max",
+            "with V = max, the termination advantage is never positive, so beta rises to 1 for every option; "
+            "the expectation under the epsilon-greedy pi_Omega (eq. 3.15's own form) gives the greedy option "
+            "a positive advantage (study row 4)",
+        ),
+        "termination_margin": Departure(
+            0.002,
+            0.0,
+            "with xi = 0 options still end after ~1 step (beta -> 1); 0.002 keeps options of a few steps; "
+            "0.01 makes beta -> 0, one option per episode, and stops learning (study rows 5, 6)",
+        ),
+    }
+)
+"""Settings of the SOC family whose defaults differ from the thesis (``gamma`` for every algorithm)."""
+
+THESIS_SUFFIX = "-thesis"
+PRESETS = MappingProxyType(
+    {
+        **{name: {**THESIS_COMMON, **domain} for name, domain in THESIS_DOMAINS.items()},
+        **{name + THESIS_SUFFIX: {**THESIS_COMMON, **domain} for name, domain in THESIS_DOMAINS.items()},
+    }
+)
+"""Every preset name and the domain's table values (before the departures: see :func:`preset`)."""
+
+
+def library_default(key: str) -> Any:
+    """The library's default of a setting listed in ``DEPARTURES``."""
+    return DEPARTURES[key].value
+
+
 def preset(name: str) -> dict:
-    """The full settings of preset ``name``: its env and every hyperparameter."""
+    """The full settings of preset ``name``: its env and every hyperparameter.
+
+    ``DOMAIN`` takes the library's departures, ``DOMAIN-thesis`` the thesis's values for them.
+    """
     if name not in PRESETS:
         raise ValueError(f"unknown preset {name!r}; allowed: {', '.join(PRESETS)}")
-    return {**THESIS_COMMON, **PRESETS[name]}
+    thesis = name.endswith(THESIS_SUFFIX)
+    chosen = {key: departure.thesis if thesis else departure.value for key, departure in DEPARTURES.items()}
+    return {**PRESETS[name], **chosen}

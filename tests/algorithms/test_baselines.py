@@ -8,7 +8,7 @@ from fast_config import fast_config
 from ray.rllib.core import DEFAULT_MODULE_ID
 
 from soc_rllib import PPOLSTMConfig, SACRecurrent, SACRecurrentConfig
-from soc_rllib.algorithms.presets import PRESETS
+from soc_rllib.algorithms.presets import DEPARTURES, PRESETS
 
 
 def test_recurrent_sac_is_soc_with_one_option_and_no_state_abstraction():
@@ -37,7 +37,8 @@ def test_recurrent_sac_trains_and_its_termination_never_matters(ray_session):
 def test_ppo_lstm_preset_takes_the_domain_env_lr_and_gamma():
     config = PPOLSTMConfig.from_preset("minigrid-empty")
     assert config.env == PRESETS["minigrid-empty"]["env"]
-    assert (config.lr, config.gamma) == (PRESETS["minigrid-empty"]["lr"], 0.95)
+    assert (config.lr, config.gamma) == (PRESETS["minigrid-empty"]["lr"], DEPARTURES["gamma"].value)
+    assert PPOLSTMConfig.from_preset("minigrid-empty-thesis").gamma == 0.95
     assert config.model_config["use_lstm"] is True
 
 

@@ -13,7 +13,7 @@ from ray.rllib.core.columns import Columns
 from ray.rllib.core.rl_module.rl_module import RLModule
 
 from soc_rllib import OC, SOC, OCConfig, SOCConfig
-from soc_rllib.algorithms.presets import PRESETS
+from soc_rllib.algorithms.presets import DEPARTURES, PRESETS, THESIS_SUFFIX
 from soc_rllib.algorithms.soc.sequence_replay import SequenceEpisodeReplayBuffer
 from soc_rllib.algorithms.soc.soc_rl_module import BETA_FIRED, OPTION, OPTION_SWITCHED
 
@@ -64,13 +64,25 @@ def test_validate_rejects_sharing_without_state_abstraction_and_unknown_envs():
 
 
 @pytest.mark.parametrize("name", list(PRESETS))
-def test_presets_set_the_thesis_tables(name):
+def test_presets_set_the_thesis_tables_and_the_departures_or_the_thesis_values(name):
     config = SOCConfig.from_preset(name)
     config.validate()
     assert config.env == PRESETS[name]["env"]
-    assert config.gamma == 0.95 and config.num_options == 3
-    expected = {key: value for key, value in PRESETS[name].items() if key != "env"}
-    assert {key: getattr(config, key) for key in expected} == expected
+    assert config.num_options == 3
+    table = {key: value for key, value in PRESETS[name].items() if key not in ("env", *DEPARTURES)}
+    assert {key: getattr(config, key) for key in table} == table
+    thesis = name.endswith(THESIS_SUFFIX)
+    for key, departure in DEPARTURES.items():
+        assert getattr(config, key) == (departure.thesis if thesis else departure.value), key
+    if thesis:
+        assert (config.gamma, config.td_lambda, config.tau, config.target_entropy) == (0.95, 0.0, 0.005, None)
+
+
+def test_the_library_defaults_are_the_departures_each_with_a_reason():
+    config = SOCConfig()
+    for key, departure in DEPARTURES.items():
+        assert getattr(config, key) == departure.value != departure.thesis, key
+        assert len(departure.reason) > 40, key
 
 
 def test_oc_is_soc_without_state_abstraction():

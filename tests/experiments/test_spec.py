@@ -141,6 +141,12 @@ EXPECTED_TRIALS = {
     "reacher.yaml": 2 * 1 * 10,
     "ablation_sharing.yaml": 7 * 1 * 10,
     "search_options_im_topk.yaml": 3 * 2 * 3 * 3,
+    "study_doorkey_screen.yaml": 6 * 1 * 3,
+    "study_schedule_screen.yaml": 3 * 1 * 3,
+    "study_doorkey.yaml": 2 * 1 * 3,
+    "study_moving_bandits.yaml": 2 * 2 * 3,
+    "study_multiroom.yaml": 1 * 1 * 3,
+    "study_empty.yaml": 1 * 1 * 3,
 }
 
 

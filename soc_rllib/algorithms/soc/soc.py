@@ -43,7 +43,7 @@ from ray.rllib.utils.metrics import (
 from ray.rllib.utils.numpy import convert_to_numpy
 from ray.rllib.utils.serialization import deserialize_type
 
-from soc_rllib.algorithms.presets import preset
+from soc_rllib.algorithms.presets import library_default, preset
 from soc_rllib.algorithms.soc.sequence_replay import SEQUENCE_LENGTHS, SequenceEpisodeReplayBuffer
 from soc_rllib.algorithms.validation import check_env, check_mechanisms, check_positive_ints, fail
 
@@ -105,20 +105,20 @@ class SOCConfig(AlgorithmConfig):
         self.value_size = 32
         self.critic_hidden_size = 32
         self.sharing: tuple[str, ...] = ()
-        # Losses.
-        self.gamma = 0.95
+        # Losses. Settings in presets.DEPARTURES differ from the thesis; the reasons are measured there.
+        self.gamma = library_default("gamma")
         self.lr = 5e-4
         self.actor_lr = None
         self.critic_lr = None
         self.termination_lr = None
         self.alpha_lr = None
         self.alpha = 1e-3
-        self.target_entropy = None
-        self.tau = 0.005
-        self.termination_margin = 0.0
+        self.target_entropy = library_default("target_entropy")
+        self.tau = library_default("tau")
+        self.termination_margin = library_default("termination_margin")
         self.termination_bias_init = None
-        self.option_value = "max"
-        self.td_lambda = 0.0
+        self.option_value = library_default("option_value")
+        self.td_lambda = library_default("td_lambda")
         self.grad_clip = 10.0
         self.grad_clip_by = "global_norm"
         # Policy over options.
@@ -147,7 +147,7 @@ class SOCConfig(AlgorithmConfig):
 
     @classmethod
     def from_preset(cls, name: str) -> SOCConfig:
-        """A config with the thesis's settings for a domain (``soc_rllib.algorithms.presets``)."""
+        """A config with a domain's settings (``soc_rllib.algorithms.presets``; ``DOMAIN-thesis``: the thesis's)."""
         settings = preset(name)
         env = settings.pop("env")
         return cls().environment(env).training(**settings)
