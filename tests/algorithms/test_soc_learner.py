@@ -26,6 +26,7 @@ def random_batch(module, seed: int = 0) -> dict:
         Columns.TERMINATEDS: torch.zeros(N, T, dtype=torch.bool),
         OPTIONS: torch.randint(0, module.num_options, (N, T), generator=generator),
         LOSS_MASK: torch.ones(N, T, dtype=torch.bool),
+        SEQUENCE_LENGTHS: torch.full((N,), T),
         Columns.STATE_IN: batched_initial_state(module, N),
     }
 
@@ -116,10 +117,11 @@ def test_auto_target_entropy_and_fixed_alpha():
     auto = learner_module(SOCConfig().environment(MINIGRID).training(target_entropy="auto"))
     assert auto.target_entropy == pytest.approx(0.5 * math.log(7))
     assert torch.allclose(auto.alpha(0.0), torch.full((3,), 1e-3))  # starts from the config's alpha
-    fixed = learner_module(SOCConfig().environment(MINIGRID).training(alpha=0.02))
+    fixed_config = SOCConfig().environment(MINIGRID).training(alpha=0.02, target_entropy=None)
+    fixed = learner_module(fixed_config)
     assert not fixed.learns_alpha and not hasattr(fixed, "temperature")
     assert torch.equal(fixed.alpha(0.02), torch.full((3,), 0.02))
-    assert ALPHA_LOSS not in terms_of(fixed, SOCConfig().environment(MINIGRID), random_batch(fixed))
+    assert ALPHA_LOSS not in terms_of(fixed, fixed_config, random_batch(fixed))
 
 
 def test_termination_bias_init_sets_the_initial_beta():
@@ -146,10 +148,9 @@ def test_validate_rejects_bad_temperature_and_value_settings(training, message):
 
 
 def test_td_lambda_zero_is_the_thesis_target_and_lambda_carries_later_rewards_back():
-    config = SOCConfig().environment(MINIGRID)
+    config = SOCConfig().environment(MINIGRID).training(td_lambda=0.0)
     module = learner_module(config)
     batch = random_batch(module)
-    batch[SEQUENCE_LENGTHS] = torch.full((N,), T)
     batch[Columns.REWARDS] = torch.zeros(N, T)
     batch[Columns.REWARDS][:, -1] = 1.0  # a reward at the last step only
     one_step = terms_of(module, config, batch)["intra_target"]

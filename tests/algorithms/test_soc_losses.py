@@ -550,3 +550,18 @@ def test_lambda_returns_one_is_the_discounted_sum_to_the_sequence_end():
     torch.testing.assert_close(returns[1, :2], torch.tensor([0.9 * (1 + 0.9 * 0.3), 1 + 0.9 * 0.3]))
     with pytest.raises(ValueError, match=r"`lam` must be in \[0, 1\]"):
         L.lambda_returns(reward, terminated, 0.9, u_next, torch.zeros_like(reward), valid, 1.5)
+
+
+def test_termination_loss_normalized_puts_the_margin_in_units_of_the_advantage_spread():
+    beta = torch.tensor([0.5, 0.5, 0.5, 0.5], requires_grad=True)
+    q = torch.tensor([0.0, 0.0, 0.0, 0.0])
+    v = torch.tensor([0.01, 0.03, 0.01, 0.03])  # advantages -0.01, -0.03: mean -0.02, std 0.01
+    terminated = torch.zeros(4, dtype=torch.bool)
+    loss = L.termination_loss(beta, q, v, terminated, margin=0.5, normalize=True)
+    advantage = torch.tensor([-1.0, -3.0, -1.0, -3.0])  # A / std(A)
+    assert loss.item() == pytest.approx((0.5 * (advantage + 0.5)).mean().item(), rel=1e-3)
+    # Scaling every value leaves the normalised loss unchanged; the raw loss scales with it.
+    scaled = L.termination_loss(beta, 10 * q, 10 * v, terminated, margin=0.5, normalize=True)
+    assert scaled.item() == pytest.approx(loss.item(), rel=1e-3)
+    raw = L.termination_loss(beta, q, v, terminated, margin=0.0)
+    assert L.termination_loss(beta, 10 * q, 10 * v, terminated, margin=0.0).item() == pytest.approx(10 * raw.item())

@@ -444,6 +444,10 @@ def intra_option_policy_loss_continuous(
     return masked_mean(per_step, mask)
 
 
+ADVANTAGE_STD_FLOOR = 1e-6
+"""Added to the advantages' standard deviation, so a batch of equal advantages divides by a positive number."""
+
+
 def termination_loss(
     beta_next: Tensor,
     q_psi_next_current_option: Tensor,
@@ -451,6 +455,7 @@ def termination_loss(
     terminated: Tensor,
     margin: float = 0.0,
     mask: Tensor | None = None,
+    normalize: bool = False,
 ) -> Tensor:
     """Termination loss J_beta(vartheta) (thesis eq. 3.18, with option-critic's margin xi).
 
@@ -462,6 +467,11 @@ def termination_loss(
     switching costlier (longer options). The advantage is detached, so the
     gradient reaches only beta. No termination is learned at a terminal s'.
 
+    ``normalize=True`` (not in the thesis) divides A by its standard deviation
+    over the valid steps before xi is added, so xi is in units of the advantages'
+    spread: an absolute xi that holds options at one value scale lets them
+    collapse (or never end) once the values grow or shrink during training.
+
     Args:
         beta_next: beta_{omega_t}(s_{t+1}) in [0, 1], ``[*B]``.
         q_psi_next_current_option: Q_psi(s_{t+1}, omega_t), ``[*B]``.
@@ -469,6 +479,7 @@ def termination_loss(
         terminated: bool (or 0/1 float) environment termination at s_{t+1}, ``[*B]``.
         margin: xi, the termination regulariser (default 0, as in the thesis).
         mask: valid steps, bool ``[*B]``.
+        normalize: divide A by its standard deviation over the valid steps first.
 
     Returns:
         Scalar loss.
@@ -476,7 +487,11 @@ def termination_loss(
     _check_same_shape("q_psi_next_current_option", q_psi_next_current_option, "beta_next", beta_next)
     _check_same_shape("v_psi_next", v_psi_next, "beta_next", beta_next)
     _check_same_shape("terminated", terminated, "beta_next", beta_next)
-    advantage = (q_psi_next_current_option - v_psi_next + margin).detach()
+    advantage = (q_psi_next_current_option - v_psi_next).detach()
+    if normalize:
+        centred = advantage - masked_mean(advantage, mask)
+        advantage = advantage / (masked_mean(centred**2, mask).sqrt() + ADVANTAGE_STD_FLOOR)
+    advantage = advantage + margin
     per_step = beta_next * advantage * _not_terminated(terminated, beta_next)
     return masked_mean(per_step, mask)
 

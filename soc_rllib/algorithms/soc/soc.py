@@ -117,6 +117,7 @@ class SOCConfig(AlgorithmConfig):
         self.tau = library_default("tau")
         self.termination_margin = library_default("termination_margin")
         self.termination_bias_init = None
+        self.normalize_termination_advantage = False
         self.option_value = library_default("option_value")
         self.td_lambda = library_default("td_lambda")
         self.grad_clip = 10.0
@@ -173,6 +174,7 @@ class SOCConfig(AlgorithmConfig):
         tau: float = NotProvided,
         termination_margin: float = NotProvided,
         termination_bias_init: float | None = NotProvided,
+        normalize_termination_advantage: bool = NotProvided,
         option_value: str = NotProvided,
         td_lambda: float = NotProvided,
         option_selection: str = NotProvided,
@@ -211,6 +213,9 @@ class SOCConfig(AlgorithmConfig):
             termination_margin: xi of eq. 3.18, added to the termination advantage.
             termination_bias_init: initial bias of beta's logits (None: PyTorch's
                 default init, beta near 0.5); e.g. -2 starts options near beta 0.12.
+            normalize_termination_advantage: divide beta's advantages by their
+                standard deviation in the batch before adding the margin, so that
+                ``termination_margin`` is in units of that spread (not in the thesis).
             option_value: V_psi(s') in the intra-option target and the termination
                 advantage: "max" (eq. 3.13, the thesis) or "policy", the expectation
                 under the policy over options that acts (eq. 3.15's E over pi_Omega).
@@ -247,6 +252,7 @@ class SOCConfig(AlgorithmConfig):
             "tau": tau,
             "termination_margin": termination_margin,
             "termination_bias_init": termination_bias_init,
+            "normalize_termination_advantage": normalize_termination_advantage,
             "option_value": option_value,
             "td_lambda": td_lambda,
             "option_selection": option_selection,

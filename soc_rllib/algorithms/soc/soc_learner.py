@@ -146,6 +146,7 @@ def soc_loss_terms(module, config, batch: dict[str, Any], fwd_out: dict[str, tor
             terminated,
             config.termination_margin,
             mask,
+            normalize=config.normalize_termination_advantage,
         ),
         "inter_target": inter_target,
         "intra_target": intra_target,
