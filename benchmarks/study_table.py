@@ -60,8 +60,10 @@ def study_table(experiment_dir: Path, target: float) -> str:
         "",
         f"Budget {experiment.budget_env_steps:,.0f} env steps per run; mean ± std over the complete runs (n).",
         "",
-        f"| environment | row | n | env steps to eval >= {target} (reached) | final V | normalised AUC "
-        "| mean option duration | termination rate | env steps/s | wall-clock (min) |",
+        (
+            f"| environment | row | n | env steps to eval >= {target} (reached) | final V | normalised AUC "
+            "| mean option duration | termination rate | env steps/s | wall-clock (min) |"
+        ),
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for group in groups:
