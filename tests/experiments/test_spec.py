@@ -143,7 +143,7 @@ EXPECTED_TRIALS = {
     "search_options_im_topk.yaml": 3 * 2 * 3 * 3,
     "study_doorkey_screen.yaml": 6 * 1 * 3,
     "study_schedule_screen.yaml": 3 * 1 * 3,
-    "study_termination_screen.yaml": 3 * 1 * 3,
+    "study_termination_screen.yaml": 4 * 1 * 3,
     "study_doorkey.yaml": 2 * 1 * 3,
     "study_moving_bandits.yaml": 2 * 2 * 3,
     "study_multiroom.yaml": 1 * 1 * 3,
