@@ -10,11 +10,10 @@ budget_env_steps: 8000
 evaluation:
   interval_env_steps: 1000
   episodes: 10
-# The CI learning test's settings: smaller batches and a larger entropy weight learn
+# The CI learning test's settings: smaller batches and a larger learning rate learn
 # this small room in a few thousand steps.
 training:
   lr: 0.001
-  alpha: 0.01
   train_batch_size_per_learner: 320
 # One CPU per trial (the EnvRunner samples in the trial's process), two trials at a time.
 resources:

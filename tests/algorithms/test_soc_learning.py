@@ -2,9 +2,15 @@
 
 On MiniGrid-Empty-5x5-v0 a uniformly random policy returns 0.20 on average
 (39% of episodes reach the goal, ``benchmarks/env_stats.py`` style count);
-the best possible return is 0.955. Both learners reached 0.8 within about
-16,000 env steps when this test was written (SOC at 13.8k, OC at 16k; about
-two minutes each on two cores); the budget allows 30,000.
+the best possible return is 0.955. The budget allows 30,000 env steps; with
+the library's defaults (a learned alpha from 1e-3, gamma 0.99, Q(lambda)) both
+reached 0.8 at about 6,400 env steps when last measured (SOC 0.92, OC 0.93).
+
+The test keeps the library's initial alpha: a fixed entropy weight of 0.01
+(what this test used with the thesis's gamma 0.95) is worth about
+0.01 * 1.8 / (1 - 0.99) = 1.8 per episode at gamma 0.99, more than the goal's
+0.955, and SOC then learns to avoid the goal (measured: return 0.0 from 11k to
+30k env steps).
 """
 
 from __future__ import annotations
@@ -23,7 +29,7 @@ def test_learns_minigrid_empty_5x5(ray_session, config_cls):
     config = (
         config_cls()
         .environment("MiniGrid-Empty-5x5-v0")
-        .training(alpha=0.01, lr=1e-3, train_batch_size_per_learner=320, num_steps_sampled_before_learning_starts=1000)
+        .training(lr=1e-3, train_batch_size_per_learner=320, num_steps_sampled_before_learning_starts=1000)
         .evaluation(evaluation_interval=1, evaluation_duration=20, evaluation_duration_unit="episodes")
         .debugging(seed=0)
     )
