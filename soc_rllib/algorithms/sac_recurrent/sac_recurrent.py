@@ -23,11 +23,13 @@ class SACRecurrentConfig(SOCConfig):
         super().__init__(algo_class=algo_class or SACRecurrent)
         self.num_options = 1
         self.state_abstraction = False
+        # With one option there is nothing to switch to: a margin would only push beta to 0, to no effect.
+        self.termination_margin = 0.0
 
     @classmethod
     def from_preset(cls, name: str) -> SACRecurrentConfig:
         """The domain's shared settings (env, lr, alpha, gamma, sizes), still with one option."""
-        return super().from_preset(name).training(num_options=1, state_abstraction=False)
+        return super().from_preset(name).training(num_options=1, state_abstraction=False, termination_margin=0.0)
 
     @override(SOCConfig)
     def validate(self) -> None:
