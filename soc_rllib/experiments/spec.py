@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import inspect
 import itertools
+import json
 import logging
 import math
 import re
@@ -26,7 +27,7 @@ from soc_rllib.algorithms.ppo_lstm.ppo_lstm import PPOLSTMConfig
 from soc_rllib.algorithms.presets import PRESETS
 from soc_rllib.algorithms.sac_recurrent.sac_recurrent import SACRecurrentConfig
 from soc_rllib.algorithms.soc.soc import SOCConfig
-from soc_rllib.envs import check_env_config, check_env_name
+from soc_rllib.envs import check_env_config, check_env_name, make_env
 
 # Algorithm names of experiment files: a config class and the settings that make the row.
 ALGORITHMS: Mapping[str, tuple[type, dict[str, Any]]] = {
@@ -389,6 +390,7 @@ def _algorithms(source: str, entries: Any) -> list[dict[str, Any]]:
 
 def _environments(source: str, entries: Any) -> list[dict[str, Any]]:
     parsed = []
+    built: set[str] = set()
     for where, entry in _entries(source, "environments", entries, ("name", "label", "preset", "env_config")):
         name = entry["name"]
         try:
@@ -396,6 +398,7 @@ def _environments(source: str, entries: Any) -> list[dict[str, Any]]:
             env_config = check_env_config(name, _mapping(source, f"{where}.env_config", entry.get("env_config", {})))
         except (ValueError, TypeError) as error:
             raise SpecError(f"{source}: {where}: {error}") from error
+        _build_env_once(source, f"{where}.env_config", name, env_config, built)
         preset = entry.get("preset")
         if preset is not None and preset not in PRESETS:
             raise SpecError(f"{source}: {where}.preset: unknown preset {preset!r}; allowed: {', '.join(PRESETS)}")
@@ -404,6 +407,18 @@ def _environments(source: str, entries: Any) -> list[dict[str, Any]]:
         parsed.append({"name": name, "label": label, "preset": preset, "env_config": env_config})
     _unique(source, "environments", [entry["label"] for entry in parsed])
     return parsed
+
+
+def _build_env_once(source: str, where: str, name: str, env_config: dict[str, Any], built: set[str]) -> None:
+    """Builds the environment as a trial would, so that its own checks of ``env_config`` run before Ray starts."""
+    key = json.dumps([name, env_config], sort_keys=True, default=repr)
+    if key in built:
+        return
+    try:
+        make_env(name, env_config).close()
+    except (ValueError, TypeError) as error:
+        raise SpecError(f"{source}: {where}: {name} refuses it: {error}") from error
+    built.add(key)
 
 
 def _training(source: str, where: str, overrides: Any, algorithm_names: list[str]) -> dict[str, Any]:

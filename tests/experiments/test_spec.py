@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import re
 from pathlib import Path
 
 import pytest
@@ -181,4 +182,38 @@ def test_the_cli_reports_a_bad_file_without_starting_ray(tmp_path, capsys):
     was_running = ray.is_initialized()
     assert main(["tune", str(path)]) == 2
     assert "environments[0]" in capsys.readouterr().err
+    assert ray.is_initialized() == was_running
+
+
+@pytest.mark.parametrize(
+    "file, message",
+    [
+        # SOC's validate() checks gamma and every other numeric setting before Ray starts.
+        (
+            "algorithms: [SOC]\nenvironments: [MiniGrid-Empty-5x5-v0]\ntraining: {gamma: 2.0}\n",
+            r"algorithm 'SOC' on environment 'MiniGrid-Empty-5x5-v0': SOCConfig: gamma must be in \(0, 1\], got 2.0",
+        ),
+        (
+            "algorithms: [OC]\nenvironments: [MiniGrid-Empty-5x5-v0]\ntraining: {grad_clip: -1}\n",
+            r"OCConfig: grad_clip must be > 0, or None to switch clipping off, got -1",
+        ),
+        # The environment is built once with its env_config: its own refusal is reported with the key.
+        (
+            "algorithms: [SOC]\nenvironments: [{name: MovingBandits-v0, env_config: {num_goals: 0}}]\n",
+            r"environments\[0\]\.env_config: MovingBandits-v0 refuses it: num_goals must be an integer >= 2 .*, got 0",
+        ),
+    ],
+)
+def test_dry_run_refuses_bad_numbers_and_env_configs_before_ray(tmp_path, capsys, file, message):
+    import ray
+
+    from soc_rllib.cli import main
+
+    path = tmp_path / "bad.yaml"
+    path.write_text(f"name: bad\nseeds: 1\nbudget_env_steps: 1000\n{file}")
+    was_running = ray.is_initialized()
+    assert main(["tune", str(path), "--dry-run"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert re.fullmatch(rf"soc-rllib tune: error: {re.escape(str(path))}: .*{message}", err), err
+    assert len(err.splitlines()) == 1
     assert ray.is_initialized() == was_running

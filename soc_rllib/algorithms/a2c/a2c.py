@@ -33,7 +33,14 @@ from soc_rllib.algorithms.a2c.a2c_learner import A2CTorchLearner
 from soc_rllib.algorithms.a2c.a2c_rl_module import CORES, A2CTorchRLModule
 from soc_rllib.algorithms.a2c.rollout_batch import A2CRolloutBatcher
 from soc_rllib.algorithms.presets import preset
-from soc_rllib.algorithms.validation import check_env, check_mechanisms, fail
+from soc_rllib.algorithms.validation import (
+    check_discount_and_clipping,
+    check_env,
+    check_learning_rate,
+    check_mechanisms,
+    check_number,
+    fail,
+)
 
 # The preset keys A2C uses (``num_options`` and ``alpha`` belong to the option learners).
 PRESET_KEYS = ("lr", "gamma", "num_mechanisms", "top_k", "mechanism_hidden_size", "value_size")
@@ -130,16 +137,11 @@ class A2CConfig(AlgorithmConfig):
         if self.core not in CORES:
             fail(self, f"core must be one of {', '.join(CORES)} (A2C or A2C-RIM), got {self.core!r}")
         check_mechanisms(self)
-        if not 0.0 < self.gamma <= 1.0:
-            fail(self, f"gamma must be in (0, 1], got {self.gamma!r}")
-        if not 0.0 <= self.lambda_ <= 1.0:
-            fail(self, f"lambda_ must be in [0, 1] (1.0: n-step advantages), got {self.lambda_!r}")
-        if self.vf_loss_coeff < 0:
-            fail(self, f"vf_loss_coeff must be >= 0, got {self.vf_loss_coeff!r}")
-        if self.entropy_coeff < 0:
-            fail(self, f"entropy_coeff must be >= 0, got {self.entropy_coeff!r}")
-        if self.grad_clip is not None and self.grad_clip <= 0:
-            fail(self, f"grad_clip must be > 0, or None to switch clipping off, got {self.grad_clip!r}")
+        check_discount_and_clipping(self)
+        check_learning_rate(self, "lr")
+        check_number(self, "lambda_", low=0, high=1)
+        check_number(self, "vf_loss_coeff", low=0)
+        check_number(self, "entropy_coeff", low=0)
         if self.is_multi_agent:
             fail(self, "multi-agent setups are not supported: A2C trains one module on single-agent episodes")
         check_env(self)

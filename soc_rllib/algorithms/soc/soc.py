@@ -17,6 +17,7 @@ losses.
 from __future__ import annotations
 
 import logging
+import numbers
 from typing import Any
 
 import numpy as np
@@ -45,7 +46,16 @@ from ray.rllib.utils.serialization import deserialize_type
 
 from soc_rllib.algorithms.presets import library_default, preset
 from soc_rllib.algorithms.soc.sequence_replay import SEQUENCE_LENGTHS, SequenceEpisodeReplayBuffer
-from soc_rllib.algorithms.validation import check_env, check_mechanisms, check_positive_ints, fail
+from soc_rllib.algorithms.validation import (
+    check_discount_and_clipping,
+    check_env,
+    check_int,
+    check_learning_rate,
+    check_mechanisms,
+    check_number,
+    check_positive_ints,
+    fail,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -283,7 +293,10 @@ class SOCConfig(AlgorithmConfig):
         self._validate_soc()
 
     def _validate_soc(self) -> None:
-        check_positive_ints(self, "num_options", "critic_hidden_size", "sequence_length")
+        check_positive_ints(
+            self, "num_options", "critic_hidden_size", "sequence_length", "train_batch_size_per_learner"
+        )
+        check_int(self, "num_steps_sampled_before_learning_starts", low=0)
         check_mechanisms(self)
         unknown = [mode for mode in self.sharing if mode not in SHARING_MODES]
         if unknown:
@@ -292,30 +305,39 @@ class SOCConfig(AlgorithmConfig):
             fail(self, f"sharing={self.sharing} configures the RIM core and needs state_abstraction=True (OC has none)")
         if self.option_selection not in OPTION_SELECTIONS:
             fail(self, f"option_selection must be one of {', '.join(OPTION_SELECTIONS)}, got {self.option_selection!r}")
-        if not 0.0 <= self.option_epsilon <= 1.0:
-            fail(self, f"option_epsilon must be in [0, 1], got {self.option_epsilon!r}")
-        if self.option_temperature <= 0:
-            fail(self, f"option_temperature must be > 0, got {self.option_temperature!r}")
-        if not 0.0 < self.tau <= 1.0:
-            fail(self, f"tau must be in (0, 1], got {self.tau!r}")
-        if self.alpha < 0:
-            fail(self, f"alpha must be >= 0, got {self.alpha!r}")
-        if self.target_entropy is not None:
-            if not (self.target_entropy == "auto" or isinstance(self.target_entropy, (int, float))):
-                fail(self, f"target_entropy must be None, 'auto' or a number of nats, got {self.target_entropy!r}")
-            if self.alpha <= 0:
-                fail(self, f"a learned alpha (target_entropy={self.target_entropy!r}) needs alpha > 0 to start from")
-        if not 0.0 <= self.td_lambda <= 1.0:
-            fail(self, f"td_lambda must be in [0, 1], got {self.td_lambda!r}")
         if self.option_value not in OPTION_VALUES:
             fail(self, f"option_value must be one of {', '.join(OPTION_VALUES)}, got {self.option_value!r}")
-        if self.replay_ratio <= 0:
-            fail(self, f"replay_ratio must be > 0 (trained transitions per env step), got {self.replay_ratio!r}")
-        if not 0 <= self.burn_in_length < self.sequence_length:
+        check_discount_and_clipping(self)
+        check_learning_rate(self, "lr")
+        for component in ("actor", "critic", "termination", "alpha"):
+            check_learning_rate(self, f"{component}_lr", none="take lr")
+        check_number(self, "option_epsilon", low=0, high=1)
+        check_number(self, "option_temperature", low=0, low_open=True)
+        check_number(self, "tau", low=0, high=1, low_open=True)
+        check_number(self, "alpha", low=0)
+        check_number(self, "td_lambda", low=0, high=1)
+        check_number(self, "replay_ratio", low=0, low_open=True)
+        check_number(self, "termination_margin")
+        check_number(self, "termination_bias_init", none="keep PyTorch's initialisation")
+        if self.target_entropy is not None:
+            entropy = self.target_entropy
+            if entropy != "auto" and not (isinstance(entropy, numbers.Real) and np.isfinite(entropy)):
+                fail(self, f"target_entropy must be None, 'auto' or a finite number of nats, got {entropy!r}")
+            if self.alpha <= 0:
+                fail(self, f"a learned alpha (target_entropy={entropy!r}) needs alpha > 0 to start from")
+        burn_in = self.burn_in_length
+        if (
+            isinstance(burn_in, bool)
+            or not isinstance(burn_in, (int, np.integer))
+            or not 0 <= burn_in < self.sequence_length
+        ):
             fail(
                 self,
-                f"burn_in_length must be in [0, sequence_length={self.sequence_length}), got {self.burn_in_length!r}",
+                f"burn_in_length must be an integer in [0, sequence_length={self.sequence_length}), got {burn_in!r}",
             )
+        capacity = self.replay_buffer_config.get("capacity")
+        if isinstance(capacity, bool) or not isinstance(capacity, (int, np.integer)) or capacity < 1:
+            fail(self, f"replay_buffer_config['capacity'] must be an integer >= 1 (env steps), got {capacity!r}")
         if self.train_batch_size_per_learner < self.sequence_length:
             fail(
                 self,
