@@ -50,8 +50,11 @@ from ray.rllib.utils.metrics import (
     LEARNER_UPDATE_TIMER,
     NUM_ENV_STEPS_SAMPLED,
     NUM_ENV_STEPS_SAMPLED_LIFETIME,
+    NUM_ENV_STEPS_STORED,
     NUM_ENV_STEPS_TRAINED,
     NUM_ENV_STEPS_TRAINED_LIFETIME,
+    NUM_EPISODES_STORED,
+    REPLAY_BUFFER_RESULTS,
     TIMERS,
     TRAINING_ITERATION_TIMER,
 )
@@ -84,6 +87,10 @@ ENV_STEPS_TRAINED = "env_steps_trained"
 """Transitions trained so far (lifetime): SOC-family's own counter (sequence padding included), else RLlib's."""
 REPLAY_RATIO = "replay_ratio"
 """``env_steps_trained / env_steps``: SOC's ``replay_ratio`` setting is its target."""
+REPLAY_BUFFER_ENV_STEPS = f"{REPLAY_BUFFER_RESULTS}/env_steps"
+"""SOC-family: env steps held in the replay buffer at the report (restored with a checkpoint, less any evicted)."""
+REPLAY_BUFFER_EPISODES = f"{REPLAY_BUFFER_RESULTS}/episodes"
+"""SOC-family: episodes (and episode chunks still running) held in the replay buffer at the report."""
 EVAL_RETURN = "eval_return"
 """Mean return of the evaluation episodes run at this report."""
 TRAIN_RETURN = "train_return"
@@ -191,6 +198,11 @@ def option_metrics(config: AlgorithmConfig) -> tuple[str, ...]:
     return (*per_option, "mean_duration_steps", "termination_rate")
 
 
+def replay_buffer_keys(config: AlgorithmConfig) -> tuple[str, ...]:
+    """The replay buffer's size keys of the off-policy (SOC-family) algorithms; none for on-policy ones."""
+    return (REPLAY_BUFFER_ENV_STEPS, REPLAY_BUFFER_EPISODES) if isinstance(config, SOCConfig) else ()
+
+
 def trial_keys(config: AlgorithmConfig) -> tuple[str, ...]:
     """Every key a trial of this config reports, in report order (Tune adds its own, e.g. ``time_total_s``)."""
     return (
@@ -198,6 +210,7 @@ def trial_keys(config: AlgorithmConfig) -> tuple[str, ...]:
         STEP_AXIS,
         ENV_STEPS_TRAINED,
         REPLAY_RATIO,
+        *replay_buffer_keys(config),
         EVAL_RETURN,
         TRAIN_RETURN,
         ENV_STEPS_PER_S,
@@ -254,6 +267,7 @@ class IntervalMetrics:
         trained = last.get(NUM_TRANSITIONS_TRAINED_LIFETIME)
         if trained is None:
             trained = last.get(LEARNER_RESULTS, {}).get(ALL_MODULES, {}).get(NUM_ENV_STEPS_TRAINED_LIFETIME, 0)
+        buffer = last.get(REPLAY_BUFFER_RESULTS, {})
         means = {
             key: self._sums[key] / self._weights[key] if key in self._weights else math.nan
             for key in (
@@ -267,6 +281,8 @@ class IntervalMetrics:
             STEP_AXIS: env_steps,
             ENV_STEPS_TRAINED: int(trained),
             REPLAY_RATIO: float(trained) / max(env_steps, 1),
+            REPLAY_BUFFER_ENV_STEPS: int(buffer.get(NUM_ENV_STEPS_STORED, 0)),
+            REPLAY_BUFFER_EPISODES: int(buffer.get(NUM_EPISODES_STORED, 0)),
             TRAIN_RETURN: finite_or_nan(last[ENV_RUNNER_RESULTS].get(EPISODE_RETURN_MEAN)),
             ENV_STEPS_PER_S: self._sampled / self._train_s if self._train_s > 0 else math.nan,
             **means,

@@ -165,6 +165,7 @@ def _new_tuner(spec: ExperimentSpec, trainable, storage: Path, verbose: int):
         "eval_explore": spec.eval_explore,
         "resources": spec.resources,
         "checkpoint_every_evaluations": spec.checkpoint_every_evaluations,
+        "checkpoint_replay_buffer": spec.checkpoint_replay_buffer,
         "grid_keys": list(spec.grid),
     }
     # One grid_search per axis: Tune expands the product and shows each axis as a column.
@@ -235,6 +236,7 @@ def _trial_config(config: dict[str, Any], trials: dict[str, dict[str, Any]]):
         eval_episodes=run["eval_episodes"],
         eval_explore=run.get("eval_explore", True),
         sampled=config.get("search"),
+        checkpoint_replay_buffer=run.get("checkpoint_replay_buffer"),
     )
     return trial, run, algo_config
 

@@ -104,6 +104,8 @@ class ExperimentSpec:
     max_concurrent_trials: int | None = None
     checkpoint_every_evaluations: int = 1
     checkpoints_to_keep: int = 2
+    checkpoint_replay_buffer: bool | None = None
+    """``checkpoint.replay_buffer``: the off-policy algorithms' ``store_buffer_in_checkpoints``; None: theirs."""
     max_failures: int = 2
     auc_versus: str | None = None
 
@@ -172,7 +174,13 @@ def parse_spec(document: Any, *, source: str = "<spec>", smoke: bool = False) ->
     if "num_envs_per_env_runner" in resources:
         _positive_int(source, "resources.num_envs_per_env_runner", resources["num_envs_per_env_runner"])
     checkpoint = _mapping(source, "checkpoint", document.get("checkpoint", {}))
-    _check_keys(source, "checkpoint", checkpoint, ("every_evaluations", "num_to_keep"))
+    _check_keys(source, "checkpoint", checkpoint, ("every_evaluations", "num_to_keep", "replay_buffer"))
+    replay_buffer = checkpoint.get("replay_buffer")
+    if replay_buffer is not None and not isinstance(replay_buffer, bool):
+        raise SpecError(
+            f"{source}: checkpoint.replay_buffer: must be true (checkpoints hold the off-policy algorithms' replay "
+            f"buffers) or false (networks and optimisers only), got {replay_buffer!r}"
+        )
     report = _mapping(source, "report", document.get("report", {}))
     _check_keys(source, "report", report, ("auc_versus",))
     auc_versus = report.get("auc_versus")
@@ -199,6 +207,7 @@ def parse_spec(document: Any, *, source: str = "<spec>", smoke: bool = False) ->
             source, "checkpoint.every_evaluations", checkpoint.get("every_evaluations", 1)
         ),
         checkpoints_to_keep=_positive_int(source, "checkpoint.num_to_keep", checkpoint.get("num_to_keep", 2)),
+        checkpoint_replay_buffer=replay_buffer,
         max_failures=_non_negative_int(source, "max_failures", document.get("max_failures", 2)),
         auc_versus=auc_versus,
     )
@@ -213,12 +222,15 @@ def build_algorithm_config(
     eval_episodes: int,
     eval_explore: bool = True,
     sampled: Mapping[str, Any] | None = None,
+    checkpoint_replay_buffer: bool | None = None,
 ):
-    """The RLlib config of one trial: preset, environment, overrides, resources, seed, evaluation."""
+    """The RLlib config of one trial: preset, environment, overrides, resources, seed, evaluation, checkpoints."""
     config_class, fixed = ALGORITHMS[trial.algorithm_name]
     config = config_class.from_preset(trial.preset) if trial.preset else config_class()
     config.environment(trial.env, env_config=dict(trial.env_config))
     config.training(**{**fixed, **trial.training, **(sampled or {})})
+    if checkpoint_replay_buffer is not None and isinstance(config, SOCConfig):  # on-policy ones keep no buffer
+        config.training(store_buffer_in_checkpoints=checkpoint_replay_buffer)
     if resources:
         config.env_runners(**resources)
     config.debugging(seed=trial.seed)
@@ -344,6 +356,7 @@ def _validate_each(spec: ExperimentSpec) -> None:
                     eval_episodes=spec.eval_episodes,
                     eval_explore=spec.eval_explore,
                     sampled=sampled,
+                    checkpoint_replay_buffer=spec.checkpoint_replay_buffer,
                 ).validate()
             except (ValueError, TypeError) as error:
                 where = f"algorithm {trial.algorithm!r} on environment {trial.environment!r}"

@@ -204,6 +204,64 @@ def test_checkpoint_round_trip_and_module_acts_alone(trained_soc, tmp_path):
     assert 0 <= int(out[OPTION]) < 3
 
 
+def assert_same_batch(left, right, where="batch"):
+    assert type(left) is type(right), where
+    if isinstance(left, dict):
+        assert set(left) == set(right), where
+        for key in left:
+            assert_same_batch(left[key], right[key], f"{where}[{key!r}]")
+    else:
+        np.testing.assert_array_equal(left, right, err_msg=where)
+
+
+def test_a_restored_algorithm_replays_the_buffer_of_the_original(trained_soc, tmp_path):
+    algo, _, result = trained_soc
+    original = algo.local_replay_buffer
+    restored = SOC.from_checkpoint(algo.save_to_path(tmp_path / "soc"))
+    try:
+        buffer = restored.local_replay_buffer
+        assert buffer.get_num_episodes() == original.get_num_episodes() > 1
+        assert (
+            buffer.get_num_timesteps()
+            == original.get_num_timesteps()
+            == result["replay_buffer"]["num_env_steps_stored"]
+        )
+        assert buffer.get_num_timesteps() >= 200
+        # The replay ratio goes on from the original's trained transitions, not from zero.
+        assert restored.get_state()["soc_counters"] == algo.get_state()["soc_counters"]
+        assert restored.get_state()["soc_counters"]["transitions_trained"] > 0
+        for seed in (0, 1):
+            original.rng, buffer.rng = np.random.default_rng(seed), np.random.default_rng(seed)
+            batches = [
+                b.sample_sequences(
+                    num_sequences=16, sequence_length=10, burn_in_length=2, initial_state=algo._initial_state
+                )
+                for b in (original, buffer)
+            ]
+            assert_same_batch(*batches)
+        # Restoring into an algorithm that has sampled replaces its buffer's contents, not adds to them.
+        restored.train()
+        restored.restore_from_path(tmp_path / "soc")
+        assert buffer.get_num_timesteps() == original.get_num_timesteps()
+        assert buffer.get_num_episodes() == original.get_num_episodes()
+    finally:
+        restored.stop()
+
+
+def test_checkpoints_leave_the_buffer_out_when_asked(ray_session, tmp_path):
+    algo = fast_config(store_buffer_in_checkpoints=False).build_algo()
+    try:
+        algo.train()
+        restored = SOC.from_checkpoint(algo.save_to_path(tmp_path / "soc"))
+        try:
+            assert algo.local_replay_buffer.get_num_timesteps() >= 200
+            assert restored.local_replay_buffer.get_num_timesteps() == 0
+        finally:
+            restored.stop()
+    finally:
+        algo.stop()
+
+
 def test_gradient_clipping_bounds_each_optimizers_global_norm(trained_soc):
     algo, _, _ = trained_soc
     learner = algo.learner_group._learner

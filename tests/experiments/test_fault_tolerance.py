@@ -1,4 +1,4 @@
-"""A trial whose process is killed is retried from its checkpoint; finished trials keep their results."""
+"""A trial whose process is killed is retried from its checkpoint, replay buffer included; finished trials keep theirs."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 from soc_rllib.experiments import run_experiment
+from soc_rllib.experiments.result_keys import REPLAY_BUFFER_ENV_STEPS
 
 BUDGET = 3000
 # Two trials one after the other; every evaluation (each 1,000 env steps) is checkpointed.
@@ -88,6 +89,10 @@ def test_a_killed_trial_resumes_from_its_checkpoint(ray_session, tmp_path):
     # Resumed at the checkpoint of the last report before the kill, not from zero.
     assert steps[restart - 1] == killer.killed["env_steps"]
     assert steps[restart] > killer.killed["env_steps"] >= 1000
+    # The retried trial replays the buffer of its checkpoint: every env step so far, not only those since the kill.
+    buffer_steps = [line[REPLAY_BUFFER_ENV_STEPS] for line in killed]
+    assert buffer_steps[restart] == steps[restart] > steps[restart] - steps[restart - 1]
+    assert buffer_steps == steps, "the buffer (capacity 100k) holds every env step sampled"
     assert [line["evaluations"] for line in killed] == list(range(1, len(killed) + 1))
     assert steps[-1] >= BUDGET
     assert all(group.n_planned == len(group.complete) for group in summary.report.groups)

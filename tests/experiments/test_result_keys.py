@@ -15,8 +15,11 @@ from ray.rllib.utils.metrics import (
     LEARNER_UPDATE_TIMER,
     NUM_ENV_STEPS_SAMPLED,
     NUM_ENV_STEPS_SAMPLED_LIFETIME,
+    NUM_ENV_STEPS_STORED,
     NUM_ENV_STEPS_TRAINED,
     NUM_ENV_STEPS_TRAINED_LIFETIME,
+    NUM_EPISODES_STORED,
+    REPLAY_BUFFER_RESULTS,
     TIMERS,
 )
 
@@ -83,7 +86,8 @@ def test_soc_family_reports_its_own_trained_counter_options_and_mechanisms():
     )
     learner = {"mean_beta": 0.6, "active_mechanisms": {"option_1": {"mechanism_2": 0.0}}}
     options = {"mean_duration_steps": 1.0, "termination_rate": 1.0}
-    extra = {OPTION_STATS: options, NUM_TRANSITIONS_TRAINED_LIFETIME: 640}
+    buffer = {NUM_ENV_STEPS_STORED: 390, NUM_EPISODES_STORED: 9}
+    extra = {OPTION_STATS: options, NUM_TRANSITIONS_TRAINED_LIFETIME: 640, REPLAY_BUFFER_RESULTS: buffer}
     interval.add(iteration(300, 400, trained=150, trained_lifetime=200, learner=learner, extra=extra), train_s=1.0)
     values = interval.values()
 
@@ -93,6 +97,8 @@ def test_soc_family_reports_its_own_trained_counter_options_and_mechanisms():
     assert values[keys.TERMINATION_RATE] == pytest.approx((100 * 0.25 + 300 * 1.0) / 400)
     # SOC's counter (padding included) is the one its replay_ratio setting targets, not RLlib's 200.
     assert values[keys.ENV_STEPS_TRAINED] == 640 and values[keys.REPLAY_RATIO] == pytest.approx(640 / 400)
+    # The buffer's size at the report (the last iteration's), not a mean.
+    assert (values[keys.REPLAY_BUFFER_ENV_STEPS], values[keys.REPLAY_BUFFER_EPISODES]) == (390, 9)
     set_by_the_runner = {keys.EVAL_RETURN, keys.EVALUATION_S, keys.EVALUATIONS, keys.TRIAL_KEY, keys.NODE_ID, keys.PID}
     assert set(values) | set_by_the_runner == set(keys.trial_keys(config))
 
@@ -105,6 +111,7 @@ def test_trial_keys_list_each_algorithms_own_learner_metrics():
     assert not any("active_mechanisms" in key for key in oc) and keys.MEAN_OPTION_DURATION in oc
     a2c = keys.trial_keys(A2CConfig().environment(MINIGRID))
     assert keys.LEARNER_PREFIX + "vf_loss" in a2c and not any(key.startswith(keys.OPTIONS_PREFIX) for key in a2c)
+    assert keys.REPLAY_BUFFER_ENV_STEPS in soc and keys.REPLAY_BUFFER_ENV_STEPS not in a2c  # on-policy: no buffer
     with pytest.raises(TypeError, match="no learner metric names"):
         keys.learner_metrics(object())
 

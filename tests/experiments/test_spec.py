@@ -53,6 +53,20 @@ def test_trial_configs_carry_the_overrides_seed_and_evaluation():
     assert spec.eval_explore and config.evaluation_config["explore"] is True  # the default: sampled, as in training
 
 
+def test_checkpoint_replay_buffer_switches_the_off_policy_algorithms_buffers_in_checkpoints():
+    default = parse_spec(with_changes())
+    assert default.checkpoint_replay_buffer is None
+    soc = next(t for t in default.trials if t.algorithm_name == "SOC")
+    config = build_algorithm_config(soc, resources=default.resources, eval_episodes=1)
+    assert config.store_buffer_in_checkpoints is True  # SOCConfig's own default: one source of truth
+    spec = parse_spec(with_changes(checkpoint={"replay_buffer": False}))
+    for trial in spec.trials:
+        config = build_algorithm_config(
+            trial, resources=spec.resources, eval_episodes=1, checkpoint_replay_buffer=spec.checkpoint_replay_buffer
+        )
+        assert config.store_buffer_in_checkpoints is False, trial.algorithm
+
+
 def test_evaluation_explore_false_makes_the_evaluation_greedy():
     spec = parse_spec(with_changes(evaluation={"interval_env_steps": 500, "episodes": 3, "explore": False}))
     trial = spec.trials[0]
@@ -97,6 +111,7 @@ def test_a_preset_sets_the_domain_hyperparameters():
         ({"search": {"space": {"lr": {"uniform": [0.1, 0.2]}}, "scheduler": {"type": "pbt"}}}, ["scheduler.type"]),
         ({"report": {"auc_versus": "num_rooms"}}, ["report.auc_versus", "num_rooms"]),
         ({"resources": {"num_gpus": 1}}, ["resources", "'num_gpus'"]),
+        ({"checkpoint": {"replay_buffer": "no"}}, ["checkpoint.replay_buffer", "true", "false"]),
     ],
 )
 def test_bad_input_names_the_key_and_what_is_allowed(changes, expected):

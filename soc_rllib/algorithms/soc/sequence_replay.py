@@ -17,6 +17,7 @@ first ``burn_in_length`` steps, whose only job is to refresh a stale stored stat
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -81,6 +82,8 @@ class SequenceEpisodeReplayBuffer(EpisodeReplayBuffer):
             del self._columns_cache[episode_id]
 
     def set_state(self, state: dict[str, Any]) -> None:
+        """Replaces the contents with ``state``'s (RLlib's version keeps the old episodes of a non-empty buffer)."""
+        self.episodes = deque()
         super().set_state(state)
         self._columns_cache.clear()
 

@@ -36,7 +36,10 @@ from ray.rllib.utils.metrics import (
     LEARNER_RESULTS,
     LEARNER_UPDATE_TIMER,
     NUM_ENV_STEPS_SAMPLED_LIFETIME,
+    NUM_ENV_STEPS_STORED,
+    NUM_EPISODES_STORED,
     REPLAY_BUFFER_ADD_DATA_TIMER,
+    REPLAY_BUFFER_RESULTS,
     REPLAY_BUFFER_SAMPLE_TIMER,
     SYNCH_WORKER_WEIGHTS_TIMER,
     TIMERS,
@@ -67,6 +70,9 @@ OPTION_VALUES = ("max", "policy")
 NUM_TRANSITIONS_TRAINED_LIFETIME = "num_transitions_trained_lifetime"
 REPLAY_RATIO = "replay_ratio"
 OPTION_STATS = "options"
+# Keys of SOC's part of its checkpoint state (beside RLlib's components).
+REPLAY_BUFFER_STATE = "replay_buffer"
+COUNTERS_STATE = "soc_counters"
 
 
 class RejectEpisodes(ConnectorV2):
@@ -145,6 +151,8 @@ class SOCConfig(AlgorithmConfig):
         self.train_batch_size_per_learner = 64 * 20
         self.num_steps_sampled_before_learning_starts = 1000
         self.replay_buffer_config = {"type": SequenceEpisodeReplayBuffer, "capacity": 100_000}
+        # A resumed trial continues on the buffer it had, not on a fresh warm-up (README: checkpoint sizes).
+        self.store_buffer_in_checkpoints = True
         # Sampling: 8 envs x 100 steps per request to the EnvRunner; shorter fragments
         # spend more of each iteration waiting on requests (measured on DoorKey:
         # 366 env steps/s with 20, 399 with 50, 416 with 100).
@@ -195,6 +203,7 @@ class SOCConfig(AlgorithmConfig):
         burn_in_length: int = NotProvided,
         replay_buffer_config: dict[str, Any] = NotProvided,
         num_steps_sampled_before_learning_starts: int = NotProvided,
+        store_buffer_in_checkpoints: bool = NotProvided,
         **kwargs,
     ) -> SOCConfig:
         """Sets SOC's training settings.
@@ -243,6 +252,10 @@ class SOCConfig(AlgorithmConfig):
                 ``type`` is the import path of ``SequenceEpisodeReplayBuffer`` or a
                 subclass (``capacity`` in env steps).
             num_steps_sampled_before_learning_starts: env steps before the first update.
+            store_buffer_in_checkpoints: write the replay buffer's episodes into every
+                checkpoint (``save_to_path``), so that a restored algorithm replays what
+                the original had; False keeps checkpoints small (networks, optimisers
+                and counters only) and a restored algorithm refills an empty buffer.
         """
         super().training(**kwargs)
         settings = {
@@ -272,6 +285,7 @@ class SOCConfig(AlgorithmConfig):
             "sequence_length": sequence_length,
             "burn_in_length": burn_in_length,
             "num_steps_sampled_before_learning_starts": num_steps_sampled_before_learning_starts,
+            "store_buffer_in_checkpoints": store_buffer_in_checkpoints,
         }
         for name, value in settings.items():
             if value is not NotProvided:
@@ -344,6 +358,8 @@ class SOCConfig(AlgorithmConfig):
                 f"train_batch_size_per_learner={self.train_batch_size_per_learner} must hold at least one "
                 f"sequence of sequence_length={self.sequence_length} steps",
             )
+        if not isinstance(self.store_buffer_in_checkpoints, bool):
+            fail(self, f"store_buffer_in_checkpoints must be True or False, got {self.store_buffer_in_checkpoints!r}")
         if replay_buffer_class(self.replay_buffer_config) is None:
             fail(
                 self,
@@ -430,12 +446,39 @@ class SOC(Algorithm):
         return replay_buffer_class(config.replay_buffer_config)(**settings)
 
     @override(Algorithm)
+    def get_state(self, components=None, *, not_components=None, **kwargs) -> dict[str, Any]:
+        """RLlib's state plus SOC's counters and, with ``store_buffer_in_checkpoints``, the replay buffer."""
+        state = super().get_state(components, not_components=not_components, **kwargs)
+        if self._check_component(COUNTERS_STATE, components, not_components):
+            state[COUNTERS_STATE] = {
+                "transitions_trained": self._transitions_trained,
+                "updates_owed": self._updates_owed,
+            }
+        if self.config.store_buffer_in_checkpoints and self._check_component(
+            REPLAY_BUFFER_STATE, components, not_components
+        ):
+            state[REPLAY_BUFFER_STATE] = self.local_replay_buffer.get_state()
+        return state
+
+    @override(Algorithm)
+    def set_state(self, state: dict[str, Any]) -> None:
+        super().set_state(state)
+        if COUNTERS_STATE in state:
+            self._transitions_trained = state[COUNTERS_STATE]["transitions_trained"]
+            self._updates_owed = state[COUNTERS_STATE]["updates_owed"]
+        if REPLAY_BUFFER_STATE in state:
+            self.local_replay_buffer.set_state(state[REPLAY_BUFFER_STATE])
+
+    @override(Algorithm)
     def training_step(self) -> None:
         with self.metrics.log_time((TIMERS, ENV_RUNNER_SAMPLING_TIMER)):
             episodes, env_runner_results = self._sample_episodes()
         self.metrics.aggregate(env_runner_results, key=ENV_RUNNER_RESULTS)
         with self.metrics.log_time((TIMERS, REPLAY_BUFFER_ADD_DATA_TIMER)):
             self.local_replay_buffer.add(episodes)
+        buffer = self.local_replay_buffer
+        self.metrics.log_value((REPLAY_BUFFER_RESULTS, NUM_ENV_STEPS_STORED), buffer.get_num_timesteps(), window=1)
+        self.metrics.log_value((REPLAY_BUFFER_RESULTS, NUM_EPISODES_STORED), buffer.get_num_episodes(), window=1)
         self._log_option_statistics(episodes)
 
         sampled_lifetime = self.metrics.peek((ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME), default=0)
