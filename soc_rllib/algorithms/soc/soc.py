@@ -473,6 +473,8 @@ class SOC(Algorithm):
     def training_step(self) -> None:
         with self.metrics.log_time((TIMERS, ENV_RUNNER_SAMPLING_TIMER)):
             episodes, env_runner_results = self._sample_episodes()
+        if not env_runner_results:  # the EnvRunners failed; train() restores them before the next training_step
+            return
         self.metrics.aggregate(env_runner_results, key=ENV_RUNNER_RESULTS)
         with self.metrics.log_time((TIMERS, REPLAY_BUFFER_ADD_DATA_TIMER)):
             self.local_replay_buffer.add(episodes)
@@ -521,6 +523,11 @@ class SOC(Algorithm):
         arrives, so they sample (in their own process, on another core) while this
         process trains; their policy is then one sync behind, which replay
         learning tolerates.
+
+        A request dies with its EnvRunner. When none is left in flight, this
+        returns nothing, and ``Algorithm.train`` restores the failed EnvRunners
+        (``restart_failed_env_runners``) before the next ``training_step``, which
+        asks them again; without restarts the error reaches ``train()``'s caller.
         """
         group = self.env_runner_group
         if group.num_remote_env_runners() == 0:
@@ -531,10 +538,17 @@ class SOC(Algorithm):
                 _uses_new_env_runners=True,
                 _return_metrics=True,
             )
-        if group.num_in_flight_async_reqs(SAMPLE_TAG) == 0:
-            group.foreach_env_runner_async(_sample_with_metrics, tag=SAMPLE_TAG)
+        # Every healthy EnvRunner without a request in flight (a restored one included) gets one.
+        group.foreach_env_runner_async(_sample_with_metrics, tag=SAMPLE_TAG)
         ready = []
         while not ready:
+            if group.num_in_flight_async_reqs(SAMPLE_TAG) == 0:
+                if group.num_healthy_remote_workers() == 0 and not self.config.restart_failed_env_runners:
+                    raise RuntimeError(
+                        f"{type(self).__name__}: every remote EnvRunner has failed and restart_failed_env_runners "
+                        "is off: nothing left to sample with"
+                    )
+                return [], []
             ready = group.fetch_ready_async_reqs(tags=SAMPLE_TAG, timeout_seconds=self.config.sample_timeout_s)
         group.foreach_env_runner_async(
             _sample_with_metrics, tag=SAMPLE_TAG, remote_worker_ids=[actor_id for actor_id, _ in ready]
