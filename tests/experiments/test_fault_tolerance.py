@@ -1,13 +1,16 @@
-"""A trial whose process is killed is retried from its checkpoint, replay buffer included; finished trials keep theirs."""
+"""Faults in a run: a killed trial is retried from its checkpoint (replay buffer included), a killed EnvRunner replaced."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
 import threading
 import time
 from pathlib import Path
+
+import psutil
 
 from soc_rllib.experiments import run_experiment
 from soc_rllib.experiments.result_keys import REPLAY_BUFFER_ENV_STEPS
@@ -96,3 +99,70 @@ def test_a_killed_trial_resumes_from_its_checkpoint(ray_session, tmp_path):
     assert [line["evaluations"] for line in killed] == list(range(1, len(killed) + 1))
     assert steps[-1] >= BUDGET
     assert all(group.n_planned == len(group.complete) for group in summary.report.groups)
+
+
+ENV_RUNNER_SPEC = f"""
+name: runner_killed
+algorithms: [SOC]
+environments: [MiniGrid-Empty-5x5-v0]
+seeds: [0]
+budget_env_steps: {BUDGET}
+evaluation: {{interval_env_steps: 1000, episodes: 2}}
+training:
+  num_steps_sampled_before_learning_starts: 200
+  train_batch_size_per_learner: 160
+  replay_ratio: 4
+resources: {{num_env_runners: 1, num_envs_per_env_runner: 2}}
+max_failures: 0
+"""
+
+
+def env_runner_processes() -> list[psutil.Process]:
+    """The remote EnvRunner actors of this test's own Ray (its raylet is a child of this process)."""
+    found = []
+    for process in psutil.Process().children(recursive=True):
+        with contextlib.suppress(psutil.Error):
+            if process.cmdline()[:1] and process.cmdline()[0].startswith("ray::SingleAgentEnvRunner"):
+                found.append(process)
+    return found
+
+
+class KillEnvRunner(threading.Thread):
+    """After the trial's first report, SIGKILL its remote EnvRunner."""
+
+    def __init__(self, experiment_dir: Path):
+        super().__init__(daemon=True)
+        self.experiment_dir = experiment_dir
+        self.killed_pid: int | None = None
+        self.killed_after: dict | None = None
+        self.stop = threading.Event()
+
+    def run(self) -> None:
+        while not self.stop.is_set():
+            runs = read_results(self.experiment_dir)
+            runners = env_runner_processes()
+            if runs and len(runners) == 1:
+                (lines,) = runs.values()
+                self.killed_after = lines[-1]
+                self.killed_pid = runners[0].pid
+                os.kill(self.killed_pid, signal.SIGKILL)
+                return
+            time.sleep(0.2)
+
+
+def test_a_killed_env_runner_is_replaced_and_the_trial_completes_in_its_process(ray_session, tmp_path):
+    spec_path = tmp_path / "runner_killed.yaml"
+    spec_path.write_text(ENV_RUNNER_SPEC)
+    killer = KillEnvRunner(tmp_path / "results" / "runner_killed")
+    killer.start()
+    try:
+        summary = run_experiment(spec_path, storage=tmp_path / "results", verbose=0)
+    finally:
+        killer.stop.set()
+    assert killer.killed_pid is not None, "the EnvRunner was never killed"
+    assert summary.num_errors == 0
+    (lines,) = read_results(summary.experiment_dir).values()
+    assert lines[-1]["env_steps"] >= BUDGET > killer.killed_after["env_steps"]
+    # No retry of the trial (max_failures: 0): the same process trained on with a new EnvRunner.
+    assert {line["pid"] for line in lines} == {killer.killed_after["pid"]}
+    assert [line["evaluations"] for line in lines] == list(range(1, len(lines) + 1))
