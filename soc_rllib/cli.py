@@ -71,7 +71,7 @@ def _report(args: argparse.Namespace) -> int:
 
     try:
         report = build_report(args.experiment_dir)
-    except (FileNotFoundError, ValueError) as error:
+    except (OSError, ValueError) as error:  # OSError: also an unreachable storage URI
         print(f"soc-rllib report: error: {error}", file=sys.stderr)
         return 2
     print(report.markdown)
@@ -99,7 +99,11 @@ def build_parser() -> argparse.ArgumentParser:
     tune = commands.add_parser("tune", help="run an experiment file (tune_configs/*.yaml) with Ray Tune, then report")
     tune.add_argument("file", help="the experiment's YAML file (schema: tune_configs/README.md)")
     tune.add_argument("--smoke", action="store_true", help="a few-minute version: the file's smoke: section")
-    tune.add_argument("--storage", help="where experiments are written (default ./results)")
+    tune.add_argument(
+        "--storage",
+        help="where experiments are written: a local path (default ./results) or a URI Tune takes (s3://BUCKET/PREFIX, "
+        "gs://..., any pyarrow filesystem)",
+    )
     tune.add_argument("--name", help="experiment name (default: the file's name key)")
     tune.add_argument("--resume", action="store_true", help="continue an interrupted experiment of this name")
     tune.add_argument(
@@ -114,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     tune.set_defaults(handler=_tune)
     report = commands.add_parser("report", help="rebuild the V/AUC report and curves of an experiment directory")
-    report.add_argument("experiment_dir", help="the experiment directory (STORAGE/NAME)")
+    report.add_argument("experiment_dir", help="the experiment directory, STORAGE/NAME (a local path or a URI)")
     report.set_defaults(handler=_report)
     return parser
 

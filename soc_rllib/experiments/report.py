@@ -43,13 +43,13 @@ import json
 import math
 import re
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from soc_rllib.experiments import metrics
+from soc_rllib.experiments import metrics, storage
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.spec import algorithm_label, evaluation_mode, trial_key_of
 
@@ -168,6 +168,12 @@ class Experiment:
     duplicate_dirs: list[Path] = field(default_factory=list)
     unplanned_runs: int = 0
     eval_explore: bool | None = None
+    location: str | None = None
+    """Where the experiment lives when ``directory`` is a local copy of it (a URI, its query left out)."""
+
+    def where(self, path: Path) -> str:
+        """``path`` (below ``directory``) as the user reaches it: in ``location`` when there is one."""
+        return storage.join(self.location, path.relative_to(self.directory).as_posix()) if self.location else str(path)
 
 
 def _number(value: Any) -> float | None:
@@ -397,7 +403,8 @@ class Report:
     markdown: str
     rows: list[MetricRow]
     groups: list[GroupSummary]
-    paths: list[Path]
+    paths: list[Path | str]
+    """The files written (URIs when the report was written back to a URI)."""
     experiment: Experiment
 
     def row(self, environment: str, algorithm: str, metric: str) -> MetricRow:
@@ -545,7 +552,7 @@ def _definitions(budget: float) -> str:
     return "\n".join(paragraphs)
 
 
-def _best_table(groups: Sequence[GroupSummary]) -> str:
+def _best_table(experiment: Experiment, groups: Sequence[GroupSummary]) -> str:
     """Per (environment, algorithm): the complete run with the highest V and its latest checkpoint."""
     lines = ["| environment | algorithm | seed | V | checkpoint |", "|---|---|---|---|---|"]
     for g in groups:
@@ -554,7 +561,7 @@ def _best_table(groups: Sequence[GroupSummary]) -> str:
             lines.append(f"| {_escape(g.environment)} | {_escape(g.algorithm)} | {MISSING_CELL} | {MISSING_CELL} | |")
             continue
         value = run_metric(best, METRIC_V, g.budget_env_steps)
-        checkpoint = f"`{best.checkpoint}`" if best.checkpoint else "no checkpoint kept"
+        checkpoint = f"`{experiment.where(best.checkpoint)}`" if best.checkpoint else "no checkpoint kept"
         lines.append(
             f"| {_escape(g.environment)} | {_escape(g.algorithm)} | {best.seed} | {value:.3f} | {checkpoint} |"
         )
@@ -601,7 +608,7 @@ def _markdown(experiment: Experiment, rows: list[MetricRow], groups: list[GroupS
         notes.append(f"{experiment.unplanned_runs} run(s) not listed in {SPEC_FILE} included.")
     if notes:
         out.extend(["", *(f"- {note}" for note in notes)])
-    out.extend(["", "## Best trial per group", "", _best_table(groups)])
+    out.extend(["", "## Best trial per group", "", _best_table(experiment, groups)])
     out.extend(["", "## Definitions", "", _definitions(experiment.budget_env_steps)])
     if figures:
         out.extend(["", "## Figures", "", *(f"- `{path.name}`" for path in figures)])
@@ -636,7 +643,7 @@ def write_csv(rows: Sequence[MetricRow], path: Path) -> Path:
     return path
 
 
-def write_trials_csv(groups: Sequence[GroupSummary], path: Path) -> Path:
+def write_trials_csv(experiment: Experiment, groups: Sequence[GroupSummary], path: Path) -> Path:
     """One line per run (``TRIAL_COLUMNS``); NaN and what a run does not have as empty fields."""
     with path.open("w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)
@@ -660,7 +667,7 @@ def write_trials_csv(groups: Sequence[GroupSummary], path: Path) -> Path:
                         _csv_number(run.env_steps_per_s),
                         _csv_number(run.last(keys.MEAN_OPTION_DURATION)),
                         _csv_number(run.last(keys.WALL_CLOCK_S)),
-                        run.checkpoint or "",
+                        experiment.where(run.checkpoint) if run.checkpoint else "",
                     ]
                 )
     return path
@@ -834,8 +841,22 @@ def build_report(experiment_dir: str | Path, out_dir: str | Path | None = None) 
     Writes ``report.md``, ``report.csv``, ``trials.csv``, ``curves_<environment>.png``
     per environment and, when the spec sets ``auc_versus``, ``auc_vs_<key>.png`` into
     ``out_dir`` (default: the experiment directory; created when missing).
+    ``experiment_dir`` may be a URI (``s3://BUCKET/PREFIX/NAME``; see ``storage``):
+    the report is built from a local copy of its small files, and written back
+    there unless ``out_dir`` is given.
     """
-    experiment = load_experiment(experiment_dir)
+    location = str(experiment_dir)
+    if not storage.is_uri(location):
+        return _build_report(load_experiment(experiment_dir), out_dir)
+    with storage.local_mirror(location, (SPEC_FILE, PARAMS_FILE, RESULT_FILE), CHECKPOINT_GLOB) as mirror:
+        experiment = replace(load_experiment(mirror), location=storage.display(location))
+        report = _build_report(experiment, out_dir)
+        if out_dir is None:
+            report = replace(report, paths=storage.upload(report.paths, mirror, location))
+    return report
+
+
+def _build_report(experiment: Experiment, out_dir: str | Path | None) -> Report:
     target = Path(out_dir) if out_dir is not None else experiment.directory
     target.mkdir(parents=True, exist_ok=True)
     environments, algorithms, groups = summarise(experiment)
@@ -861,7 +882,7 @@ def build_report(experiment_dir: str | Path, out_dir: str | Path | None = None) 
     md_path = target / "report.md"
     md_path.write_text(markdown, encoding="utf-8")
     csv_path = write_csv(rows, target / "report.csv")
-    trials_path = write_trials_csv(groups, target / TRIALS_FILE)
+    trials_path = write_trials_csv(experiment, groups, target / TRIALS_FILE)
     return Report(
         markdown=markdown,
         rows=rows,

@@ -34,8 +34,11 @@ from soc_rllib.experiments.spec import (
     load_spec,
     trial_key_of,
 )
+from soc_rllib.experiments.storage import display, exists, is_uri, join, read_text, resolve, write_text
 
 RUNNER_STATE_FILE = "runner_state.json"
+TUNER_STATE_FILE = "tuner.pkl"
+"""What Tune writes to an experiment directory that ``Tuner.restore`` needs."""
 DEFAULT_STORAGE = "results"
 VERBOSE_LEVELS = (0, 1, 2)
 """0: Tune's start banner and the report; 1: also the plan and a line per trial per evaluation; 2: the plan,
@@ -49,7 +52,8 @@ TUNE_VERBOSITY = {0: 0, 1: 0, 2: 1}
 class RunSummary:
     """What a finished (or interrupted) run left: where, how many trials errored, the report."""
 
-    experiment_dir: Path
+    experiment_dir: Path | str
+    """A local path, or a URI (its query left out)."""
     num_errors: int
     report: Any
 
@@ -65,6 +69,8 @@ def run_experiment(
 ) -> RunSummary:
     """Checks the file, then runs (or resumes) it with Tune and writes the report.
 
+    ``storage`` is a local path or a URI Tune's ``storage_path`` takes (``s3://``,
+    ``gs://``, any pyarrow filesystem; see ``storage``).
     Ray is started only after the whole file has been validated (and, from
     ``verbose`` 1 on, its plan printed); if Ray is already initialised (a test,
     or a ``ray job submit`` driver) that instance is used. A resumed experiment's
@@ -75,20 +81,15 @@ def run_experiment(
     spec = load_spec(path, smoke=smoke)
     if name is not None:
         spec = spec.with_name(name)
-    storage = Path(storage or DEFAULT_STORAGE).expanduser().resolve()
-    experiment_dir = storage / spec.name
-    if resume and not (experiment_dir / "tuner.pkl").exists():
-        raise SpecError(f"{spec.source}: nothing to resume at {experiment_dir} (no Tune experiment state there)")
-    if not resume and experiment_dir.exists():
-        raise SpecError(
-            f"{spec.source}: {experiment_dir} already exists; pass --resume to continue it, "
-            "or --name (or --storage) to start another experiment"
-        )
-
-    if resume:
-        _check_unchanged(spec, experiment_dir)
+    storage_path = resolve(storage or DEFAULT_STORAGE)
+    experiment_dir = join(storage_path, spec.name)
+    shown = display(experiment_dir)
+    try:
+        _check_storage(spec, experiment_dir, resume)
+    except OSError as error:  # an unreachable bucket or a refused credential, before Ray starts
+        raise SpecError(f"{spec.source}: storage {display(storage_path)}: {error}") from error
     if verbose:
-        print(plan(spec), f"  results: {experiment_dir} (tensorboard --logdir {experiment_dir})", sep="\n", flush=True)
+        print(plan(spec), f"  results: {shown} (tensorboard --logdir {shown})", sep="\n", flush=True)
 
     import ray
 
@@ -97,27 +98,39 @@ def run_experiment(
         ray.init(log_to_driver=verbose == max(VERBOSE_LEVELS))
     trainable = _trainable(spec)
     if resume:
-        tuner = tune.Tuner.restore(str(experiment_dir), trainable, resume_unfinished=True, resume_errored=True)
+        tuner = tune.Tuner.restore(experiment_dir, trainable, resume_unfinished=True, resume_errored=True)
     else:
-        experiment_dir.mkdir(parents=True)
         write_spec(spec, experiment_dir)
-        tuner = _new_tuner(spec, trainable, storage, verbose)
+        tuner = _new_tuner(spec, trainable, storage_path, verbose)
     results = tuner.fit()
 
-    return RunSummary(
-        experiment_dir=experiment_dir, num_errors=len(results.errors), report=build_report(experiment_dir)
-    )
+    where = shown if is_uri(experiment_dir) else Path(experiment_dir)
+    return RunSummary(experiment_dir=where, num_errors=len(results.errors), report=build_report(experiment_dir))
 
 
-def _check_unchanged(spec: ExperimentSpec, experiment_dir: Path) -> None:
+def _check_storage(spec: ExperimentSpec, experiment_dir: str, resume: bool) -> None:
+    """A resume needs Tune's state there, planning the same trials; a new run needs a new directory."""
+    shown = display(experiment_dir)
+    if resume and not exists(join(experiment_dir, TUNER_STATE_FILE)):
+        raise SpecError(f"{spec.source}: nothing to resume at {shown} (no Tune experiment state there)")
+    if not resume and exists(experiment_dir):
+        raise SpecError(
+            f"{spec.source}: {shown} already exists; pass --resume to continue it, "
+            "or --name (or --storage) to start another experiment"
+        )
+    if resume:
+        _check_unchanged(spec, experiment_dir)
+
+
+def _check_unchanged(spec: ExperimentSpec, experiment_dir: str) -> None:
     """A resumed experiment must plan the same trials it started with."""
-    stored = json.loads((experiment_dir / SPEC_FILE).read_text())
+    stored = json.loads(read_text(join(experiment_dir, SPEC_FILE)))
     planned = {trial["trial_key"]: trial for trial in stored["trials"]}
     current = {trial.trial_key: trial.to_dict() for trial in spec.trials}
     if planned != current or stored["budget_env_steps"] != spec.budget_env_steps:
         changed = sorted(set(planned) ^ set(current)) or sorted(k for k in current if planned.get(k) != current[k])
         raise SpecError(
-            f"{spec.source}: the file no longer plans the trials of {experiment_dir} "
+            f"{spec.source}: the file no longer plans the trials of {display(experiment_dir)} "
             f"(first difference: {changed[0] if changed else 'budget_env_steps'}); resume with the file it started from"
         )
 
@@ -132,7 +145,7 @@ def _trainable(spec: ExperimentSpec):
     )
 
 
-def write_spec(spec: ExperimentSpec, experiment_dir: Path) -> None:
+def write_spec(spec: ExperimentSpec, experiment_dir: str) -> None:
     """The planned trials, so that a report can name the ones that never ran."""
     document = {
         "name": spec.name,
@@ -143,7 +156,7 @@ def write_spec(spec: ExperimentSpec, experiment_dir: Path) -> None:
         "eval_explore": spec.eval_explore,
         "trials": [trial.to_dict() for trial in spec.trials],
     }
-    (experiment_dir / SPEC_FILE).write_text(json.dumps(document, indent=1))
+    write_text(join(experiment_dir, SPEC_FILE), json.dumps(document, indent=1))
 
 
 class EvaluationLines(tune.Callback):
@@ -157,7 +170,7 @@ class EvaluationLines(tune.Callback):
         )
 
 
-def _new_tuner(spec: ExperimentSpec, trainable, storage: Path, verbose: int):
+def _new_tuner(spec: ExperimentSpec, trainable, storage_path: str, verbose: int):
     run_settings = {
         "budget_env_steps": spec.budget_env_steps,
         "eval_interval_env_steps": spec.eval_interval_env_steps,
@@ -202,7 +215,7 @@ def _new_tuner(spec: ExperimentSpec, trainable, storage: Path, verbose: int):
         ),
         run_config=tune.RunConfig(
             name=spec.name,
-            storage_path=str(storage),
+            storage_path=storage_path,
             failure_config=tune.FailureConfig(max_failures=spec.max_failures),
             checkpoint_config=tune.CheckpointConfig(num_to_keep=spec.checkpoints_to_keep),
             verbose=TUNE_VERBOSITY[verbose],
