@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import inspect
 import itertools
+import json
 import logging
 import math
 import re
@@ -26,7 +27,7 @@ from soc_rllib.algorithms.ppo_lstm.ppo_lstm import PPOLSTMConfig
 from soc_rllib.algorithms.presets import PRESETS
 from soc_rllib.algorithms.sac_recurrent.sac_recurrent import SACRecurrentConfig
 from soc_rllib.algorithms.soc.soc import SOCConfig
-from soc_rllib.envs import check_env_config, check_env_name
+from soc_rllib.envs import check_env_config, check_env_name, make_env
 
 # Algorithm names of experiment files: a config class and the settings that make the row.
 ALGORITHMS: Mapping[str, tuple[type, dict[str, Any]]] = {
@@ -103,6 +104,8 @@ class ExperimentSpec:
     max_concurrent_trials: int | None = None
     checkpoint_every_evaluations: int = 1
     checkpoints_to_keep: int = 2
+    checkpoint_replay_buffer: bool | None = None
+    """``checkpoint.replay_buffer``: the off-policy algorithms' ``store_buffer_in_checkpoints``; None: theirs."""
     max_failures: int = 2
     auc_versus: str | None = None
 
@@ -171,7 +174,13 @@ def parse_spec(document: Any, *, source: str = "<spec>", smoke: bool = False) ->
     if "num_envs_per_env_runner" in resources:
         _positive_int(source, "resources.num_envs_per_env_runner", resources["num_envs_per_env_runner"])
     checkpoint = _mapping(source, "checkpoint", document.get("checkpoint", {}))
-    _check_keys(source, "checkpoint", checkpoint, ("every_evaluations", "num_to_keep"))
+    _check_keys(source, "checkpoint", checkpoint, ("every_evaluations", "num_to_keep", "replay_buffer"))
+    replay_buffer = checkpoint.get("replay_buffer")
+    if replay_buffer is not None and not isinstance(replay_buffer, bool):
+        raise SpecError(
+            f"{source}: checkpoint.replay_buffer: must be true (checkpoints hold the off-policy algorithms' replay "
+            f"buffers) or false (networks and optimisers only), got {replay_buffer!r}"
+        )
     report = _mapping(source, "report", document.get("report", {}))
     _check_keys(source, "report", report, ("auc_versus",))
     auc_versus = report.get("auc_versus")
@@ -198,6 +207,7 @@ def parse_spec(document: Any, *, source: str = "<spec>", smoke: bool = False) ->
             source, "checkpoint.every_evaluations", checkpoint.get("every_evaluations", 1)
         ),
         checkpoints_to_keep=_positive_int(source, "checkpoint.num_to_keep", checkpoint.get("num_to_keep", 2)),
+        checkpoint_replay_buffer=replay_buffer,
         max_failures=_non_negative_int(source, "max_failures", document.get("max_failures", 2)),
         auc_versus=auc_versus,
     )
@@ -212,12 +222,15 @@ def build_algorithm_config(
     eval_episodes: int,
     eval_explore: bool = True,
     sampled: Mapping[str, Any] | None = None,
+    checkpoint_replay_buffer: bool | None = None,
 ):
-    """The RLlib config of one trial: preset, environment, overrides, resources, seed, evaluation."""
+    """The RLlib config of one trial: preset, environment, overrides, resources, seed, evaluation, checkpoints."""
     config_class, fixed = ALGORITHMS[trial.algorithm_name]
     config = config_class.from_preset(trial.preset) if trial.preset else config_class()
     config.environment(trial.env, env_config=dict(trial.env_config))
     config.training(**{**fixed, **trial.training, **(sampled or {})})
+    if checkpoint_replay_buffer is not None and isinstance(config, SOCConfig):  # on-policy ones keep no buffer
+        config.training(store_buffer_in_checkpoints=checkpoint_replay_buffer)
     if resources:
         config.env_runners(**resources)
     config.debugging(seed=trial.seed)
@@ -343,6 +356,7 @@ def _validate_each(spec: ExperimentSpec) -> None:
                     eval_episodes=spec.eval_episodes,
                     eval_explore=spec.eval_explore,
                     sampled=sampled,
+                    checkpoint_replay_buffer=spec.checkpoint_replay_buffer,
                 ).validate()
             except (ValueError, TypeError) as error:
                 where = f"algorithm {trial.algorithm!r} on environment {trial.environment!r}"
@@ -389,6 +403,7 @@ def _algorithms(source: str, entries: Any) -> list[dict[str, Any]]:
 
 def _environments(source: str, entries: Any) -> list[dict[str, Any]]:
     parsed = []
+    built: set[str] = set()
     for where, entry in _entries(source, "environments", entries, ("name", "label", "preset", "env_config")):
         name = entry["name"]
         try:
@@ -396,6 +411,7 @@ def _environments(source: str, entries: Any) -> list[dict[str, Any]]:
             env_config = check_env_config(name, _mapping(source, f"{where}.env_config", entry.get("env_config", {})))
         except (ValueError, TypeError) as error:
             raise SpecError(f"{source}: {where}: {error}") from error
+        _build_env_once(source, f"{where}.env_config", name, env_config, built)
         preset = entry.get("preset")
         if preset is not None and preset not in PRESETS:
             raise SpecError(f"{source}: {where}.preset: unknown preset {preset!r}; allowed: {', '.join(PRESETS)}")
@@ -404,6 +420,18 @@ def _environments(source: str, entries: Any) -> list[dict[str, Any]]:
         parsed.append({"name": name, "label": label, "preset": preset, "env_config": env_config})
     _unique(source, "environments", [entry["label"] for entry in parsed])
     return parsed
+
+
+def _build_env_once(source: str, where: str, name: str, env_config: dict[str, Any], built: set[str]) -> None:
+    """Builds the environment as a trial would, so that its own checks of ``env_config`` run before Ray starts."""
+    key = json.dumps([name, env_config], sort_keys=True, default=repr)
+    if key in built:
+        return
+    try:
+        make_env(name, env_config).close()
+    except (ValueError, TypeError) as error:
+        raise SpecError(f"{source}: {where}: {name} refuses it: {error}") from error
+    built.add(key)
 
 
 def _training(source: str, where: str, overrides: Any, algorithm_names: list[str]) -> dict[str, Any]:

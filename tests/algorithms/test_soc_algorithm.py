@@ -31,7 +31,19 @@ from soc_rllib.algorithms.soc.soc_rl_module import BETA_FIRED, OPTION, OPTION_SW
         ({"option_epsilon": 1.5}, r"option_epsilon must be in \[0, 1\]"),
         ({"tau": 0.0}, r"tau must be in \(0, 1\]"),
         ({"replay_ratio": 0}, "replay_ratio must be > 0"),
-        ({"burn_in_length": 20}, r"burn_in_length must be in \[0, sequence_length=20\)"),
+        ({"burn_in_length": 20}, r"burn_in_length must be an integer in \[0, sequence_length=20\)"),
+        ({"gamma": 2.0}, r"gamma must be in \(0, 1\], got 2.0"),
+        ({"gamma": 0.0}, r"gamma must be in \(0, 1\], got 0.0"),
+        ({"grad_clip": 0.0}, "grad_clip must be > 0, or None to switch clipping off, got 0.0"),
+        ({"lr": -1e-3}, "lr must be > 0, got -0.001"),
+        ({"critic_lr": 0.0}, "critic_lr must be > 0, or None to take lr, got 0.0"),
+        ({"td_lambda": float("nan")}, r"td_lambda must be in \[0, 1\], got nan"),
+        ({"alpha": "0.1"}, "alpha must be >= 0, got '0.1'"),
+        ({"termination_margin": None}, "termination_margin must be a finite number, got None"),
+        ({"target_entropy": float("inf")}, "target_entropy must be None, 'auto' or a finite number of nats"),
+        ({"option_temperature": 0}, "option_temperature must be > 0, got 0"),
+        ({"num_steps_sampled_before_learning_starts": -1}, "must be an integer >= 0, got -1"),
+        ({"replay_buffer_config": {"capacity": 0}}, r"replay_buffer_config\['capacity'\] must be an integer >= 1"),
         ({"train_batch_size_per_learner": 10}, "must hold at least one sequence"),
         (
             {"replay_buffer_config": {"type": "EpisodeReplayBuffer"}},
@@ -190,6 +202,64 @@ def test_checkpoint_round_trip_and_module_acts_alone(trained_soc, tmp_path):
     out = module.forward_inference({Columns.OBS: obs, Columns.STATE_IN: state})
     assert out[Columns.ACTIONS].shape == (1, 1)
     assert 0 <= int(out[OPTION]) < 3
+
+
+def assert_same_batch(left, right, where="batch"):
+    assert type(left) is type(right), where
+    if isinstance(left, dict):
+        assert set(left) == set(right), where
+        for key in left:
+            assert_same_batch(left[key], right[key], f"{where}[{key!r}]")
+    else:
+        np.testing.assert_array_equal(left, right, err_msg=where)
+
+
+def test_a_restored_algorithm_replays_the_buffer_of_the_original(trained_soc, tmp_path):
+    algo, _, result = trained_soc
+    original = algo.local_replay_buffer
+    restored = SOC.from_checkpoint(algo.save_to_path(tmp_path / "soc"))
+    try:
+        buffer = restored.local_replay_buffer
+        assert buffer.get_num_episodes() == original.get_num_episodes() > 1
+        assert (
+            buffer.get_num_timesteps()
+            == original.get_num_timesteps()
+            == result["replay_buffer"]["num_env_steps_stored"]
+        )
+        assert buffer.get_num_timesteps() >= 200
+        # The replay ratio goes on from the original's trained transitions, not from zero.
+        assert restored.get_state()["soc_counters"] == algo.get_state()["soc_counters"]
+        assert restored.get_state()["soc_counters"]["transitions_trained"] > 0
+        for seed in (0, 1):
+            original.rng, buffer.rng = np.random.default_rng(seed), np.random.default_rng(seed)
+            batches = [
+                b.sample_sequences(
+                    num_sequences=16, sequence_length=10, burn_in_length=2, initial_state=algo._initial_state
+                )
+                for b in (original, buffer)
+            ]
+            assert_same_batch(*batches)
+        # Restoring into an algorithm that has sampled replaces its buffer's contents, not adds to them.
+        restored.train()
+        restored.restore_from_path(tmp_path / "soc")
+        assert buffer.get_num_timesteps() == original.get_num_timesteps()
+        assert buffer.get_num_episodes() == original.get_num_episodes()
+    finally:
+        restored.stop()
+
+
+def test_checkpoints_leave_the_buffer_out_when_asked(ray_session, tmp_path):
+    algo = fast_config(store_buffer_in_checkpoints=False).build_algo()
+    try:
+        algo.train()
+        restored = SOC.from_checkpoint(algo.save_to_path(tmp_path / "soc"))
+        try:
+            assert algo.local_replay_buffer.get_num_timesteps() >= 200
+            assert restored.local_replay_buffer.get_num_timesteps() == 0
+        finally:
+            restored.stop()
+    finally:
+        algo.stop()
 
 
 def test_gradient_clipping_bounds_each_optimizers_global_norm(trained_soc):

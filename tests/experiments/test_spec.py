@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import re
 from pathlib import Path
 
 import pytest
@@ -52,6 +53,20 @@ def test_trial_configs_carry_the_overrides_seed_and_evaluation():
     assert spec.eval_explore and config.evaluation_config["explore"] is True  # the default: sampled, as in training
 
 
+def test_checkpoint_replay_buffer_switches_the_off_policy_algorithms_buffers_in_checkpoints():
+    default = parse_spec(with_changes())
+    assert default.checkpoint_replay_buffer is None
+    soc = next(t for t in default.trials if t.algorithm_name == "SOC")
+    config = build_algorithm_config(soc, resources=default.resources, eval_episodes=1)
+    assert config.store_buffer_in_checkpoints is True  # SOCConfig's own default: one source of truth
+    spec = parse_spec(with_changes(checkpoint={"replay_buffer": False}))
+    for trial in spec.trials:
+        config = build_algorithm_config(
+            trial, resources=spec.resources, eval_episodes=1, checkpoint_replay_buffer=spec.checkpoint_replay_buffer
+        )
+        assert config.store_buffer_in_checkpoints is False, trial.algorithm
+
+
 def test_evaluation_explore_false_makes_the_evaluation_greedy():
     spec = parse_spec(with_changes(evaluation={"interval_env_steps": 500, "episodes": 3, "explore": False}))
     trial = spec.trials[0]
@@ -96,6 +111,7 @@ def test_a_preset_sets_the_domain_hyperparameters():
         ({"search": {"space": {"lr": {"uniform": [0.1, 0.2]}}, "scheduler": {"type": "pbt"}}}, ["scheduler.type"]),
         ({"report": {"auc_versus": "num_rooms"}}, ["report.auc_versus", "num_rooms"]),
         ({"resources": {"num_gpus": 1}}, ["resources", "'num_gpus'"]),
+        ({"checkpoint": {"replay_buffer": "no"}}, ["checkpoint.replay_buffer", "true", "false"]),
     ],
 )
 def test_bad_input_names_the_key_and_what_is_allowed(changes, expected):
@@ -181,4 +197,38 @@ def test_the_cli_reports_a_bad_file_without_starting_ray(tmp_path, capsys):
     was_running = ray.is_initialized()
     assert main(["tune", str(path)]) == 2
     assert "environments[0]" in capsys.readouterr().err
+    assert ray.is_initialized() == was_running
+
+
+@pytest.mark.parametrize(
+    "file, message",
+    [
+        # SOC's validate() checks gamma and every other numeric setting before Ray starts.
+        (
+            "algorithms: [SOC]\nenvironments: [MiniGrid-Empty-5x5-v0]\ntraining: {gamma: 2.0}\n",
+            r"algorithm 'SOC' on environment 'MiniGrid-Empty-5x5-v0': SOCConfig: gamma must be in \(0, 1\], got 2.0",
+        ),
+        (
+            "algorithms: [OC]\nenvironments: [MiniGrid-Empty-5x5-v0]\ntraining: {grad_clip: -1}\n",
+            r"OCConfig: grad_clip must be > 0, or None to switch clipping off, got -1",
+        ),
+        # The environment is built once with its env_config: its own refusal is reported with the key.
+        (
+            "algorithms: [SOC]\nenvironments: [{name: MovingBandits-v0, env_config: {num_goals: 0}}]\n",
+            r"environments\[0\]\.env_config: MovingBandits-v0 refuses it: num_goals must be an integer >= 2 .*, got 0",
+        ),
+    ],
+)
+def test_dry_run_refuses_bad_numbers_and_env_configs_before_ray(tmp_path, capsys, file, message):
+    import ray
+
+    from soc_rllib.cli import main
+
+    path = tmp_path / "bad.yaml"
+    path.write_text(f"name: bad\nseeds: 1\nbudget_env_steps: 1000\n{file}")
+    was_running = ray.is_initialized()
+    assert main(["tune", str(path), "--dry-run"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert re.fullmatch(rf"soc-rllib tune: error: {re.escape(str(path))}: .*{message}", err), err
+    assert len(err.splitlines()) == 1
     assert ray.is_initialized() == was_running

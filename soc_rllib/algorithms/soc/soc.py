@@ -17,6 +17,7 @@ losses.
 from __future__ import annotations
 
 import logging
+import numbers
 from typing import Any
 
 import numpy as np
@@ -35,7 +36,10 @@ from ray.rllib.utils.metrics import (
     LEARNER_RESULTS,
     LEARNER_UPDATE_TIMER,
     NUM_ENV_STEPS_SAMPLED_LIFETIME,
+    NUM_ENV_STEPS_STORED,
+    NUM_EPISODES_STORED,
     REPLAY_BUFFER_ADD_DATA_TIMER,
+    REPLAY_BUFFER_RESULTS,
     REPLAY_BUFFER_SAMPLE_TIMER,
     SYNCH_WORKER_WEIGHTS_TIMER,
     TIMERS,
@@ -45,7 +49,16 @@ from ray.rllib.utils.serialization import deserialize_type
 
 from soc_rllib.algorithms.presets import library_default, preset
 from soc_rllib.algorithms.soc.sequence_replay import SEQUENCE_LENGTHS, SequenceEpisodeReplayBuffer
-from soc_rllib.algorithms.validation import check_env, check_mechanisms, check_positive_ints, fail
+from soc_rllib.algorithms.validation import (
+    check_discount_and_clipping,
+    check_env,
+    check_int,
+    check_learning_rate,
+    check_mechanisms,
+    check_number,
+    check_positive_ints,
+    fail,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -57,6 +70,9 @@ OPTION_VALUES = ("max", "policy")
 NUM_TRANSITIONS_TRAINED_LIFETIME = "num_transitions_trained_lifetime"
 REPLAY_RATIO = "replay_ratio"
 OPTION_STATS = "options"
+# Keys of SOC's part of its checkpoint state (beside RLlib's components).
+REPLAY_BUFFER_STATE = "replay_buffer"
+COUNTERS_STATE = "soc_counters"
 
 
 class RejectEpisodes(ConnectorV2):
@@ -135,6 +151,8 @@ class SOCConfig(AlgorithmConfig):
         self.train_batch_size_per_learner = 64 * 20
         self.num_steps_sampled_before_learning_starts = 1000
         self.replay_buffer_config = {"type": SequenceEpisodeReplayBuffer, "capacity": 100_000}
+        # A resumed trial continues on the buffer it had, not on a fresh warm-up (README: checkpoint sizes).
+        self.store_buffer_in_checkpoints = True
         # Sampling: 8 envs x 100 steps per request to the EnvRunner; shorter fragments
         # spend more of each iteration waiting on requests (measured on DoorKey:
         # 366 env steps/s with 20, 399 with 50, 416 with 100).
@@ -185,6 +203,7 @@ class SOCConfig(AlgorithmConfig):
         burn_in_length: int = NotProvided,
         replay_buffer_config: dict[str, Any] = NotProvided,
         num_steps_sampled_before_learning_starts: int = NotProvided,
+        store_buffer_in_checkpoints: bool = NotProvided,
         **kwargs,
     ) -> SOCConfig:
         """Sets SOC's training settings.
@@ -233,6 +252,10 @@ class SOCConfig(AlgorithmConfig):
                 ``type`` is the import path of ``SequenceEpisodeReplayBuffer`` or a
                 subclass (``capacity`` in env steps).
             num_steps_sampled_before_learning_starts: env steps before the first update.
+            store_buffer_in_checkpoints: write the replay buffer's episodes into every
+                checkpoint (``save_to_path``), so that a restored algorithm replays what
+                the original had; False keeps checkpoints small (networks, optimisers
+                and counters only) and a restored algorithm refills an empty buffer.
         """
         super().training(**kwargs)
         settings = {
@@ -262,6 +285,7 @@ class SOCConfig(AlgorithmConfig):
             "sequence_length": sequence_length,
             "burn_in_length": burn_in_length,
             "num_steps_sampled_before_learning_starts": num_steps_sampled_before_learning_starts,
+            "store_buffer_in_checkpoints": store_buffer_in_checkpoints,
         }
         for name, value in settings.items():
             if value is not NotProvided:
@@ -283,7 +307,10 @@ class SOCConfig(AlgorithmConfig):
         self._validate_soc()
 
     def _validate_soc(self) -> None:
-        check_positive_ints(self, "num_options", "critic_hidden_size", "sequence_length")
+        check_positive_ints(
+            self, "num_options", "critic_hidden_size", "sequence_length", "train_batch_size_per_learner"
+        )
+        check_int(self, "num_steps_sampled_before_learning_starts", low=0)
         check_mechanisms(self)
         unknown = [mode for mode in self.sharing if mode not in SHARING_MODES]
         if unknown:
@@ -292,36 +319,47 @@ class SOCConfig(AlgorithmConfig):
             fail(self, f"sharing={self.sharing} configures the RIM core and needs state_abstraction=True (OC has none)")
         if self.option_selection not in OPTION_SELECTIONS:
             fail(self, f"option_selection must be one of {', '.join(OPTION_SELECTIONS)}, got {self.option_selection!r}")
-        if not 0.0 <= self.option_epsilon <= 1.0:
-            fail(self, f"option_epsilon must be in [0, 1], got {self.option_epsilon!r}")
-        if self.option_temperature <= 0:
-            fail(self, f"option_temperature must be > 0, got {self.option_temperature!r}")
-        if not 0.0 < self.tau <= 1.0:
-            fail(self, f"tau must be in (0, 1], got {self.tau!r}")
-        if self.alpha < 0:
-            fail(self, f"alpha must be >= 0, got {self.alpha!r}")
-        if self.target_entropy is not None:
-            if not (self.target_entropy == "auto" or isinstance(self.target_entropy, (int, float))):
-                fail(self, f"target_entropy must be None, 'auto' or a number of nats, got {self.target_entropy!r}")
-            if self.alpha <= 0:
-                fail(self, f"a learned alpha (target_entropy={self.target_entropy!r}) needs alpha > 0 to start from")
-        if not 0.0 <= self.td_lambda <= 1.0:
-            fail(self, f"td_lambda must be in [0, 1], got {self.td_lambda!r}")
         if self.option_value not in OPTION_VALUES:
             fail(self, f"option_value must be one of {', '.join(OPTION_VALUES)}, got {self.option_value!r}")
-        if self.replay_ratio <= 0:
-            fail(self, f"replay_ratio must be > 0 (trained transitions per env step), got {self.replay_ratio!r}")
-        if not 0 <= self.burn_in_length < self.sequence_length:
+        check_discount_and_clipping(self)
+        check_learning_rate(self, "lr")
+        for component in ("actor", "critic", "termination", "alpha"):
+            check_learning_rate(self, f"{component}_lr", none="take lr")
+        check_number(self, "option_epsilon", low=0, high=1)
+        check_number(self, "option_temperature", low=0, low_open=True)
+        check_number(self, "tau", low=0, high=1, low_open=True)
+        check_number(self, "alpha", low=0)
+        check_number(self, "td_lambda", low=0, high=1)
+        check_number(self, "replay_ratio", low=0, low_open=True)
+        check_number(self, "termination_margin")
+        check_number(self, "termination_bias_init", none="keep PyTorch's initialisation")
+        if self.target_entropy is not None:
+            entropy = self.target_entropy
+            if entropy != "auto" and not (isinstance(entropy, numbers.Real) and np.isfinite(entropy)):
+                fail(self, f"target_entropy must be None, 'auto' or a finite number of nats, got {entropy!r}")
+            if self.alpha <= 0:
+                fail(self, f"a learned alpha (target_entropy={entropy!r}) needs alpha > 0 to start from")
+        burn_in = self.burn_in_length
+        if (
+            isinstance(burn_in, bool)
+            or not isinstance(burn_in, (int, np.integer))
+            or not 0 <= burn_in < self.sequence_length
+        ):
             fail(
                 self,
-                f"burn_in_length must be in [0, sequence_length={self.sequence_length}), got {self.burn_in_length!r}",
+                f"burn_in_length must be an integer in [0, sequence_length={self.sequence_length}), got {burn_in!r}",
             )
+        capacity = self.replay_buffer_config.get("capacity")
+        if isinstance(capacity, bool) or not isinstance(capacity, (int, np.integer)) or capacity < 1:
+            fail(self, f"replay_buffer_config['capacity'] must be an integer >= 1 (env steps), got {capacity!r}")
         if self.train_batch_size_per_learner < self.sequence_length:
             fail(
                 self,
                 f"train_batch_size_per_learner={self.train_batch_size_per_learner} must hold at least one "
                 f"sequence of sequence_length={self.sequence_length} steps",
             )
+        if not isinstance(self.store_buffer_in_checkpoints, bool):
+            fail(self, f"store_buffer_in_checkpoints must be True or False, got {self.store_buffer_in_checkpoints!r}")
         if replay_buffer_class(self.replay_buffer_config) is None:
             fail(
                 self,
@@ -408,12 +446,41 @@ class SOC(Algorithm):
         return replay_buffer_class(config.replay_buffer_config)(**settings)
 
     @override(Algorithm)
+    def get_state(self, components=None, *, not_components=None, **kwargs) -> dict[str, Any]:
+        """RLlib's state plus SOC's counters and, with ``store_buffer_in_checkpoints``, the replay buffer."""
+        state = super().get_state(components, not_components=not_components, **kwargs)
+        if self._check_component(COUNTERS_STATE, components, not_components):
+            state[COUNTERS_STATE] = {
+                "transitions_trained": self._transitions_trained,
+                "updates_owed": self._updates_owed,
+            }
+        if self.config.store_buffer_in_checkpoints and self._check_component(
+            REPLAY_BUFFER_STATE, components, not_components
+        ):
+            state[REPLAY_BUFFER_STATE] = self.local_replay_buffer.get_state()
+        return state
+
+    @override(Algorithm)
+    def set_state(self, state: dict[str, Any]) -> None:
+        super().set_state(state)
+        if COUNTERS_STATE in state:
+            self._transitions_trained = state[COUNTERS_STATE]["transitions_trained"]
+            self._updates_owed = state[COUNTERS_STATE]["updates_owed"]
+        if REPLAY_BUFFER_STATE in state:
+            self.local_replay_buffer.set_state(state[REPLAY_BUFFER_STATE])
+
+    @override(Algorithm)
     def training_step(self) -> None:
         with self.metrics.log_time((TIMERS, ENV_RUNNER_SAMPLING_TIMER)):
             episodes, env_runner_results = self._sample_episodes()
+        if not env_runner_results:  # the EnvRunners failed; train() restores them before the next training_step
+            return
         self.metrics.aggregate(env_runner_results, key=ENV_RUNNER_RESULTS)
         with self.metrics.log_time((TIMERS, REPLAY_BUFFER_ADD_DATA_TIMER)):
             self.local_replay_buffer.add(episodes)
+        buffer = self.local_replay_buffer
+        self.metrics.log_value((REPLAY_BUFFER_RESULTS, NUM_ENV_STEPS_STORED), buffer.get_num_timesteps(), window=1)
+        self.metrics.log_value((REPLAY_BUFFER_RESULTS, NUM_EPISODES_STORED), buffer.get_num_episodes(), window=1)
         self._log_option_statistics(episodes)
 
         sampled_lifetime = self.metrics.peek((ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME), default=0)
@@ -456,6 +523,11 @@ class SOC(Algorithm):
         arrives, so they sample (in their own process, on another core) while this
         process trains; their policy is then one sync behind, which replay
         learning tolerates.
+
+        A request dies with its EnvRunner. When none is left in flight, this
+        returns nothing, and ``Algorithm.train`` restores the failed EnvRunners
+        (``restart_failed_env_runners``) before the next ``training_step``, which
+        asks them again; without restarts the error reaches ``train()``'s caller.
         """
         group = self.env_runner_group
         if group.num_remote_env_runners() == 0:
@@ -466,10 +538,17 @@ class SOC(Algorithm):
                 _uses_new_env_runners=True,
                 _return_metrics=True,
             )
-        if group.num_in_flight_async_reqs(SAMPLE_TAG) == 0:
-            group.foreach_env_runner_async(_sample_with_metrics, tag=SAMPLE_TAG)
+        # Every healthy EnvRunner without a request in flight (a restored one included) gets one.
+        group.foreach_env_runner_async(_sample_with_metrics, tag=SAMPLE_TAG)
         ready = []
         while not ready:
+            if group.num_in_flight_async_reqs(SAMPLE_TAG) == 0:
+                if group.num_healthy_remote_workers() == 0 and not self.config.restart_failed_env_runners:
+                    raise RuntimeError(
+                        f"{type(self).__name__}: every remote EnvRunner has failed and restart_failed_env_runners "
+                        "is off: nothing left to sample with"
+                    )
+                return [], []
             ready = group.fetch_ready_async_reqs(tags=SAMPLE_TAG, timeout_seconds=self.config.sample_timeout_s)
         group.foreach_env_runner_async(
             _sample_with_metrics, tag=SAMPLE_TAG, remote_worker_ids=[actor_id for actor_id, _ in ready]
