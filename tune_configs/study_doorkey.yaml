@@ -1,8 +1,8 @@
-# Issue 12 confirmation: SOC and OC with the library's defaults (preset minigrid-doorkey) on DoorKey-6x6.
-# The thesis (Table 5.6, 10 seeds): SOC V 0.87 +- 0.17, OC 0.55 +- 0.44.
+# Issue 12 confirmation: SOC with the library's defaults (preset minigrid-doorkey) on DoorKey-6x6.
+# The thesis (Table 5.6, 10 seeds): SOC V 0.87 +- 0.17. OC's rows: study_doorkey_oc.yaml.
 name: study_doorkey
-description: SOC and OC on MiniGrid-DoorKey-6x6, library defaults, 3 seeds, 500k env steps.
-algorithms: [SOC, OC]
+description: SOC on MiniGrid-DoorKey-6x6, library defaults, 3 seeds, 500k env steps.
+algorithms: [SOC]
 environments:
   - {name: MiniGrid-DoorKey-6x6-v0, label: DoorKey-6x6, preset: minigrid-doorkey}
 seeds: [0, 1, 2]

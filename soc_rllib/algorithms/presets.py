@@ -74,14 +74,7 @@ DEPARTURES = MappingProxyType(
             0.05,
             0.005,
             "with one update per 40 env steps, tau 0.005 lags the targets ~200 updates (~8,000 env steps) "
-            "behind the critics; 0.05 lags ~20 (study row 3, changed with target_entropy)",
-        ),
-        "target_entropy": Departure(
-            "auto",
-            None,
-            "a fixed alpha is tied to the scale of the values, which changes by orders of magnitude with gamma "
-            "and the domain; a learned alpha per option holds the policy entropy at half the uniform one's "
-            "(study row 3, changed with tau)",
+            "behind the critics; 0.05 lags ~20 (study row 3, screened together with a learned alpha)",
         ),
         "option_value": Departure(
             "policy",

@@ -129,7 +129,9 @@ class SOCConfig(AlgorithmConfig):
         self.termination_lr = None
         self.alpha_lr = None
         self.alpha = 1e-3
-        self.target_entropy = library_default("target_entropy")
+        # A fixed alpha (thesis). A learned one ("auto") rose without bound on DoorKey-6x6 once the policy
+        # was near-deterministic, until the soft values' entropy outweighed the goal (study section 3).
+        self.target_entropy = None
         self.tau = library_default("tau")
         self.termination_margin = library_default("termination_margin")
         self.termination_bias_init = None
