@@ -137,7 +137,7 @@ def test_termination_bias_init_sets_the_initial_beta():
     "training, message",
     [
         ({"option_value": "mean"}, "option_value must be one of max, policy"),
-        ({"target_entropy": "high"}, "target_entropy must be None, 'auto' or a number"),
+        ({"target_entropy": "high"}, "target_entropy must be None, 'auto' or a finite number of nats"),
         ({"target_entropy": "auto", "alpha": 0.0}, "needs alpha > 0"),
         ({"td_lambda": 1.5}, r"td_lambda must be in \[0, 1\]"),
     ],

@@ -60,9 +60,11 @@ def test_ray_job_submit_runs_the_smoke_config_on_both_nodes(local_cluster, tmp_p
     assert status.returncode == 0 and status.stdout.count(" node_") == 2, status.stdout
 
     storage = tmp_path / "storage"  # one machine: every node sees this path
+    # local.sh's setting, so the test also runs beside another Ray whose dashboard holds 8265.
+    jobs_address = f"http://127.0.0.1:{os.environ.get('SOC_RLLIB_DASHBOARD_PORT', '8265')}"
     job = subprocess.run(
         [
-            str(RAY), "job", "submit", "--address", "http://127.0.0.1:8265", "--working-dir", ".", "--",
+            str(RAY), "job", "submit", "--address", jobs_address, "--working-dir", ".", "--",
             "soc-rllib", "tune", "tune_configs/smoke.yaml", "--smoke", "--storage", str(storage),
         ],
         cwd=REPO, env=local_cluster, capture_output=True, text=True, timeout=600, check=False,
