@@ -3,14 +3,13 @@
 On MiniGrid-Empty-5x5-v0 a uniformly random policy returns 0.20 on average
 (39% of episodes reach the goal, ``benchmarks/env_stats.py`` style count);
 the best possible return is 0.955. The budget allows 30,000 env steps; with
-the library's defaults (a learned alpha from 1e-3, gamma 0.99, Q(lambda)) both
-reached 0.8 at about 6,400 env steps when last measured (SOC 0.92, OC 0.93).
+the library's defaults (a fixed alpha of 1e-3, gamma 0.99, Q(lambda)) SOC
+reached 0.89 at 6,422 env steps and OC 0.85 at 3,204 when last measured.
 
-The test keeps the library's initial alpha: a fixed entropy weight of 0.01
-(what this test used with the thesis's gamma 0.95) is worth about
-0.01 * 1.8 / (1 - 0.99) = 1.8 per episode at gamma 0.99, more than the goal's
-0.955, and SOC then learns to avoid the goal (measured: return 0.0 from 11k to
-30k env steps).
+A fixed entropy weight of 0.01 (what this test used with the thesis's gamma
+0.95) is worth about 0.01 * 1.8 / (1 - 0.99) = 1.8 per episode at gamma 0.99,
+more than the goal's 0.955, and SOC then learns to avoid the goal (measured:
+return 0.0 from 11k to 30k env steps).
 """
 
 from __future__ import annotations
