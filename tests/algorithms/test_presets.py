@@ -1,0 +1,50 @@
+"""The presets against the thesis's printed Tables 5.2-5.5, typed in here by hand.
+
+``presets.py`` is the library's single source of the numbers; this file is an
+independent transcription, so a typo in either shows up as a mismatch.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from soc_rllib.algorithms.presets import DEPARTURES, PRESETS, THESIS_SUFFIX, preset
+
+# Tables 5.2 (DoorKey and Multi-Room), 5.3 (EmptyRoom), 5.4 (Moving Bandit), 5.5 (Reacher-v2).
+# "IM" is num_mechanisms, "Hidden Size" mechanism_hidden_size; every table prints 3 options and 0.95.
+THESIS_TABLES = {
+    "minigrid-doorkey": {"lr": 0.0005, "alpha": 0.001, "num_mechanisms": 4, "top_k": 3, "value_size": 32},
+    "minigrid-multiroom": {"lr": 0.0005, "alpha": 0.001, "num_mechanisms": 4, "top_k": 3, "value_size": 32},
+    "minigrid-empty": {"lr": 0.0003, "alpha": 0.005, "num_mechanisms": 4, "top_k": 3, "value_size": 32},
+    "moving-bandits": {"lr": 0.005, "alpha": 0.005, "num_mechanisms": 4, "top_k": 3, "value_size": 16},
+    "reacher": {"lr": 0.001, "alpha": 0.001, "num_mechanisms": 6, "top_k": 4, "value_size": 64},
+}
+EVERY_TABLE = {"num_options": 3, "mechanism_hidden_size": 6, "gamma": 0.95}
+ENVIRONMENTS = {
+    "minigrid-doorkey": "MiniGrid-DoorKey-6x6-v0",
+    "minigrid-multiroom": "MiniGrid-MultiRoom-N2-S4-v0",
+    "minigrid-empty": "MiniGrid-Empty-Random-6x6-v0",
+    "moving-bandits": "MovingBandits-v0",
+    "reacher": "SparseReacher-v0",
+}
+
+
+def test_every_thesis_domain_has_a_preset_and_its_thesis_variant():
+    assert set(PRESETS) == set(THESIS_TABLES) | {name + THESIS_SUFFIX for name in THESIS_TABLES}
+
+
+@pytest.mark.parametrize("domain", list(THESIS_TABLES))
+def test_the_thesis_variant_is_the_printed_table(domain):
+    settings = preset(domain + THESIS_SUFFIX)
+    assert settings["env"] == ENVIRONMENTS[domain]
+    for key, value in {**THESIS_TABLES[domain], **EVERY_TABLE}.items():
+        assert settings[key] == value, key
+
+
+@pytest.mark.parametrize("domain", list(THESIS_TABLES))
+def test_the_library_preset_differs_from_the_table_only_in_the_listed_departures(domain):
+    library, thesis = preset(domain), preset(domain + THESIS_SUFFIX)
+    differing = {key for key in library if library[key] != thesis[key]}
+    assert differing == set(DEPARTURES)
+    for key in {**THESIS_TABLES[domain], **EVERY_TABLE}.keys() - DEPARTURES.keys():
+        assert library[key] == THESIS_TABLES[domain].get(key, EVERY_TABLE.get(key)), key
