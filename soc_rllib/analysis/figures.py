@@ -208,18 +208,6 @@ def mechanism_selection_figure(scores: np.ndarray, active: np.ndarray) -> Figure
     return fig
 
 
-def marked_mechanisms(fig: Figure) -> dict[int, list[int]]:
-    """The mechanisms outlined as active per option in a :func:`mechanism_selection_figure`."""
-    marked: dict[int, list[int]] = {}
-    for ax in fig.axes:
-        for patch in ax.patches:
-            gid = patch.get_gid() or ""
-            if gid.startswith("active:"):
-                _, option, mechanism = gid.split(":")
-                marked.setdefault(int(option), []).append(int(mechanism))
-    return {option: sorted(mechanisms) for option, mechanisms in sorted(marked.items())}
-
-
 # ---------------------------------------------------------------- option correlation
 
 

@@ -27,7 +27,7 @@ from soc_rllib.analysis import (
     option_calls,
     run_episodes,
 )
-from soc_rllib.analysis.figures import marked_mechanisms, mechanism_selection_figure
+from soc_rllib.analysis.figures import mechanism_selection_figure
 from soc_rllib.cli import main
 from soc_rllib.envs import make_env
 
@@ -158,6 +158,18 @@ def test_doorkey_sub_tasks_are_counted_per_option(soc_analysis):
     fractions = np.asarray(subtasks["fraction_of_option_steps"])
     used = counts.sum(axis=1) > 0
     np.testing.assert_allclose(fractions[used].sum(axis=1), 1.0)
+
+
+def marked_mechanisms(fig) -> dict[int, list[int]]:
+    """The mechanisms a :func:`mechanism_selection_figure` outlines as active, per option (from the patches' gids)."""
+    marked: dict[int, list[int]] = {}
+    for ax in fig.axes:
+        for patch in ax.patches:
+            gid = patch.get_gid() or ""
+            if gid.startswith("active:"):
+                _, option, mechanism = gid.split(":")
+                marked.setdefault(int(option), []).append(int(mechanism))
+    return {option: sorted(mechanisms) for option, mechanisms in sorted(marked.items())}
 
 
 def test_heatmap_marks_exactly_the_modules_top_k_per_option(soc_analysis, soc_module):
