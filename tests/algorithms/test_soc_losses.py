@@ -110,6 +110,16 @@ def test_boltzmann_option_probs():
         L.boltzmann_option_probs(q, 0.0)
 
 
+def test_policy_over_options_probs_picks_the_configured_distribution():
+    q = T([[0.0, math.log(3.0)]])
+    # epsilon-greedy, epsilon 0.2: greedy option 1 gets 0.8 + 0.2/2 = 0.9; the temperature is ignored
+    assert close(L.policy_over_options_probs(q, "epsilon_greedy", 0.2, 1.0), [[0.1, 0.9]])
+    # Boltzmann, T=1: [1/4, 3/4]; epsilon is ignored
+    assert close(L.policy_over_options_probs(q, "boltzmann", 0.2, 1.0), [[0.25, 0.75]])
+    with pytest.raises(ValueError, match="selection"):
+        L.policy_over_options_probs(q, "greedy", 0.2, 1.0)
+
+
 # --------------------------------------------------------------------------- #
 # Intra-option Q (eq. 3.15)
 # --------------------------------------------------------------------------- #
@@ -371,13 +381,12 @@ def test_alpha_loss_continuous_by_hand():
     assert log_pi.grad is None
 
 
-def test_alpha_loss_discrete_uses_expectation_over_actions():
-    log_alpha = T(0.0, requires_grad=True)
-    pi = T([[0.5, 0.5]])
-    log_pi = T([[LN_HALF, LN_HALF]])
-    L.alpha_loss(log_alpha, log_pi, target_entropy=0.5, pi_probs=pi).backward()
-    # E[log pi] = ln 0.5 = -0.693147; grad = -(-0.693147 + 0.5) = 0.193147
-    assert close(log_alpha.grad, 0.1931472, atol=1e-6)
+def test_alpha_loss_per_option_alpha_over_valid_steps():
+    log_alpha = T([0.0, 0.0, 0.0], requires_grad=True)  # one log alpha per step's option
+    expected_log_pi = T([LN_HALF, -2.0, 100.0])  # discrete: sum_a pi(a) log pi(a)
+    L.alpha_loss(log_alpha, expected_log_pi, target_entropy=0.5, mask=T([True, True, False])).backward()
+    # grad_i = -(E[log pi]_i + 0.5) / 2 valid steps: -(-0.693147 + 0.5) / 2 = 0.096574, -(-2 + 0.5) / 2 = 0.75
+    assert close(log_alpha.grad, [0.0965736, 0.75, 0.0], atol=1e-6)
 
 
 # --------------------------------------------------------------------------- #
@@ -446,49 +455,39 @@ def _q_greedy_option_1(n: int = N_SAMPLES) -> torch.Tensor:
     return T([0.0, 1.0, 0.5]).expand(n, 3)
 
 
-def test_epsilon_greedy_zero_is_greedy():
-    gen = torch.Generator().manual_seed(0)
-    q = T([[[1.0, 3.0, 2.0], [5.0, 0.0, 1.0]], [[0.0, 0.0, 9.0], [-1.0, -3.0, -2.0]]])
-    options = L.select_options_epsilon_greedy(q, 0.0, gen)
+def test_sampled_options_of_one_hot_probs_are_the_hot_option():
+    probs = T([[[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]], [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]])
+    options = L.sample_options(probs)
     assert options.shape == (2, 2)
     assert options.dtype == torch.long
     assert options.tolist() == [[1, 0], [2, 0]]
 
 
-def test_epsilon_greedy_one_is_uniform():
-    gen = torch.Generator().manual_seed(0)
-    options = L.select_options_epsilon_greedy(_q_greedy_option_1(), 1.0, gen)
-    freq = torch.bincount(options, minlength=3).float() / N_SAMPLES
-    # each option ~ 1/3 (std ~ 0.009 with 3000 samples)
-    assert torch.all((freq > 0.29) & (freq < 0.38)), freq
-
-
-def test_epsilon_greedy_intermediate_and_reproducible():
+def test_sampled_epsilon_greedy_options_follow_their_probabilities():
     q = _q_greedy_option_1()
-    options = L.select_options_epsilon_greedy(q, 0.3, torch.Generator().manual_seed(1))
+    torch.manual_seed(0)
+    uniform = torch.bincount(L.sample_options(L.epsilon_greedy_option_probs(q, 1.0)), minlength=3) / N_SAMPLES
+    # each option ~ 1/3 (std ~ 0.009 with 3000 samples)
+    assert torch.all((uniform > 0.29) & (uniform < 0.38)), uniform
+    options = L.sample_options(L.epsilon_greedy_option_probs(q, 0.3))
     # greedy option 1: 0.7 + 0.3/3 = 0.8 (std ~ 0.007)
-    freq_greedy = (options == 1).float().mean()
-    assert 0.76 < freq_greedy < 0.84, freq_greedy
-    again = L.select_options_epsilon_greedy(q, 0.3, torch.Generator().manual_seed(1))
-    assert torch.equal(options, again)
+    assert 0.76 < (options == 1).float().mean() < 0.84
+    assert L.sample_options(L.epsilon_greedy_option_probs(q, 0.0)).eq(1).all()
 
 
-def test_boltzmann_selection_frequencies_and_low_temperature():
+def test_sampled_boltzmann_options_follow_their_probabilities():
     q = T([0.0, math.log(3.0)]).expand(N_SAMPLES, 2)
-    options = L.select_options_boltzmann(q, 1.0, torch.Generator().manual_seed(0))
+    torch.manual_seed(0)
+    options = L.sample_options(L.boltzmann_option_probs(q, 1.0))
     # P(option 1) = 3/4 (std ~ 0.008)
     assert 0.71 < (options == 1).float().mean() < 0.79
-    q_batched = T([[[0.0, 10.0, 0.0]] * 4] * 2)  # [B=2, T=4, n_options=3]
-    batched = L.select_options_boltzmann(q_batched, 0.01, torch.Generator().manual_seed(0))
-    assert batched.shape == (2, 4)
-    assert torch.all(batched == 1)
 
 
 def test_sample_termination_extremes():
-    gen = torch.Generator().manual_seed(0)
-    assert not L.sample_termination(torch.zeros(100), gen).any()
-    assert L.sample_termination(torch.ones(100), gen).all()
-    half = L.sample_termination(torch.full((N_SAMPLES,), 0.5), gen).float().mean()
+    torch.manual_seed(0)
+    assert not L.sample_termination(torch.zeros(100)).any()
+    assert L.sample_termination(torch.ones(100)).all()
+    half = L.sample_termination(torch.full((N_SAMPLES,), 0.5)).float().mean()
     assert 0.45 < half < 0.55
 
 

@@ -88,6 +88,75 @@ def test_option_persists_while_beta_does_not_fire_and_switches_when_it_does():
     assert len(torch.stack(switched).unique()) == 3, "with epsilon=1 new options are drawn uniformly"
 
 
+def _set_inter_q(module, values) -> None:
+    """Make both twins' Q_psi(s, .) equal ``values`` in every state."""
+    with torch.no_grad():
+        module.critics.inter_head.weight.zero_()
+        module.critics.inter_head.bias.copy_(torch.tensor(values).expand_as(module.critics.inter_head.bias))
+
+
+def first_options(module, n: int, explore: bool = True) -> torch.Tensor:
+    """The options picked at the first step of ``n`` episodes from the same observation."""
+    obs = np.repeat(make_env(MINIGRID).reset(seed=0)[0][None], n, axis=0)
+    out, _ = act(module, obs, batched_initial_state(module, n), explore=explore)
+    return out[OPTION][:, 0]
+
+
+GREEDY_Q = [0.0, 1.0, 0.5]  # option 1 is the greedy one
+
+
+@pytest.mark.parametrize("training", [{"option_epsilon": 0.0}, {"option_epsilon": 1.0}, {}])
+def test_inference_picks_the_greedy_option_whatever_the_exploration(training):
+    module = build_module(**training)
+    _set_inter_q(module, GREEDY_Q)
+    assert (first_options(module, 64, explore=False) == 1).all()
+
+
+def test_exploring_epsilon_greedy_picks_the_greedy_option_with_epsilon_zero():
+    module = build_module(option_epsilon=0.0)
+    _set_inter_q(module, GREEDY_Q)
+    assert (first_options(module, 64) == 1).all()
+
+
+def test_exploring_boltzmann_at_a_low_temperature_picks_the_greedy_option():
+    module = build_module(option_selection="boltzmann", option_temperature=1e-3)
+    _set_inter_q(module, GREEDY_Q)
+    # softmax([0, 1, 0.5] / 1e-3): the others have weight exp(-500) or less
+    assert (first_options(module, 64) == 1).all()
+
+
+def test_exploring_boltzmann_follows_the_softmax_of_the_option_values():
+    module = build_module(option_selection="boltzmann", option_temperature=1.0)
+    _set_inter_q(module, [0.0, float(np.log(3.0)), 0.0])
+    torch.manual_seed(0)
+    options = first_options(module, 3000)
+    frequencies = torch.bincount(options, minlength=3) / len(options)
+    # softmax([0, ln 3, 0]) = [1/5, 3/5, 1/5] (std ~ 0.009 with 3000 samples)
+    assert torch.allclose(frequencies, torch.tensor([0.2, 0.6, 0.2]), atol=0.04), frequencies
+
+
+def test_exploring_boltzmann_at_a_huge_temperature_is_near_uniform():
+    module = build_module(option_selection="boltzmann", option_temperature=1e6)
+    _set_inter_q(module, GREEDY_Q)
+    torch.manual_seed(0)
+    options = first_options(module, 3000)
+    frequencies = torch.bincount(options, minlength=3) / len(options)
+    assert torch.all((frequencies > 0.29) & (frequencies < 0.38)), frequencies
+
+
+def test_inference_ends_an_option_where_beta_exceeds_one_half():
+    module = build_module()
+    n = 8
+    obs = np.stack([make_env(MINIGRID).reset(seed=i)[0] for i in range(n)])
+    _, state = act(module, obs, batched_initial_state(module, n), explore=False)
+    _set_termination(module, 0.1)  # beta = sigmoid(0.1) ~ 0.525: ends every option
+    out, state = act(module, obs, state, explore=False)
+    assert out[BETA_FIRED].all() and out[OPTION_SWITCHED].all()
+    _set_termination(module, -0.1)  # beta ~ 0.475: keeps every option
+    out, _ = act(module, obs, state, explore=False)
+    assert not out[BETA_FIRED].any() and not out[OPTION_SWITCHED].any()
+
+
 def test_inference_is_greedy_over_options_and_actions():
     module = build_module()
     obs = np.stack([make_env(MINIGRID).reset(seed=i)[0] for i in range(4)])

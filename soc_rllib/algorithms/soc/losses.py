@@ -49,10 +49,10 @@ __all__ = [
     "lambda_returns",
     "masked_mean",
     "option_values",
+    "policy_over_options_probs",
     "polyak_update",
+    "sample_options",
     "sample_termination",
-    "select_options_boltzmann",
-    "select_options_epsilon_greedy",
     "termination_loss",
 ]
 
@@ -185,6 +185,26 @@ def boltzmann_option_probs(q_psi: Tensor, temperature: float) -> Tensor:
     if temperature <= 0.0:
         raise ValueError(f"`temperature` must be > 0, got {temperature}.")
     return torch.softmax(q_psi / temperature, dim=-1)
+
+
+def policy_over_options_probs(q_psi: Tensor, selection: str, epsilon: float, temperature: float) -> Tensor:
+    """pi_Omega(. | s) of the configured policy over options, so acting and V_psi use one distribution.
+
+    Args:
+        q_psi: shape ``[*B, n_options]``.
+        selection: ``"epsilon_greedy"`` (:func:`epsilon_greedy_option_probs`) or
+            ``"boltzmann"`` (:func:`boltzmann_option_probs`).
+        epsilon: used by epsilon-greedy only.
+        temperature: used by Boltzmann only.
+
+    Returns:
+        Shape ``[*B, n_options]``, rows summing to 1.
+    """
+    if selection == "epsilon_greedy":
+        return epsilon_greedy_option_probs(q_psi, epsilon)
+    if selection == "boltzmann":
+        return boltzmann_option_probs(q_psi, temperature)
+    raise ValueError(f"`selection` must be 'epsilon_greedy' or 'boltzmann', got {selection!r}.")
 
 
 # --------------------------------------------------------------------------- #
@@ -496,13 +516,7 @@ def termination_loss(
     return masked_mean(per_step, mask)
 
 
-def alpha_loss(
-    log_alpha: Tensor,
-    log_pi: Tensor,
-    target_entropy: float,
-    mask: Tensor | None = None,
-    pi_probs: Tensor | None = None,
-) -> Tensor:
+def alpha_loss(log_alpha: Tensor, log_pi: Tensor, target_entropy: float, mask: Tensor | None = None) -> Tensor:
     """Loss of a learned entropy coefficient (SAC's automatic temperature; not in the thesis).
 
     ``J(log alpha) = E[ -log_alpha (log pi(a | s, omega) + H_target) ]``, with the
@@ -512,23 +526,16 @@ def alpha_loss(
 
     Args:
         log_alpha: scalar parameter (or one per option, broadcastable to ``[*B]``).
-        log_pi: continuous: log pi(a~ | s, omega), ``[*B]``; discrete (with
-            ``pi_probs``): all log-probabilities, ``[*B, n_actions]``.
+        log_pi: log pi(a~ | s, omega) of a sampled action (continuous), or its
+            expectation ``sum_a pi(a) log pi(a)`` (discrete), ``[*B]``.
         target_entropy: H_target (e.g. ``-dim(A)`` continuous, a fraction of
             ``log n_actions`` discrete).
         mask: valid steps, bool ``[*B]``.
-        pi_probs: discrete actions only: pi(. | s, omega), ``[*B, n_actions]``;
-            the expectation ``sum_a pi(a) log pi(a)`` then replaces the sample.
 
     Returns:
         Scalar loss.
     """
-    if pi_probs is not None:
-        _check_same_shape("log_pi", log_pi, "pi_probs", pi_probs)
-        expected_log_pi = (pi_probs * log_pi).sum(dim=-1)
-    else:
-        expected_log_pi = log_pi
-    per_step = -log_alpha * (expected_log_pi + target_entropy).detach()
+    per_step = -log_alpha * (log_pi + target_entropy).detach()
     return masked_mean(per_step, mask)
 
 
@@ -585,59 +592,29 @@ def polyak_update(target_params: Iterable[Tensor], online_params: Iterable[Tenso
 # --------------------------------------------------------------------------- #
 
 
-def select_options_epsilon_greedy(q_psi: Tensor, epsilon: float, generator: torch.Generator | None = None) -> Tensor:
-    """Sample options from the epsilon-greedy policy over options on ``q_psi``.
-
-    With probability epsilon a uniformly random option, otherwise
-    ``argmax_omega Q_psi(s, omega)`` (thesis 3.2: "derive option omega from the
-    inter-option Q function"). With twins, pass ``min(Q_psi1, Q_psi2)``.
+def sample_options(option_probs: Tensor) -> Tensor:
+    """Draw one option per state from pi_Omega, e.g. :func:`policy_over_options_probs`.
 
     Args:
-        q_psi: shape ``[*B, n_options]``.
-        epsilon: exploration probability in ``[0, 1]``.
-        generator: optional ``torch.Generator`` on ``q_psi``'s device, for reproducibility.
+        option_probs: shape ``[*B, n_options]``, rows summing to 1.
 
     Returns:
         Option indices, ``torch.long``, shape ``[*B]``.
     """
-    if not 0.0 <= epsilon <= 1.0:
-        raise ValueError(f"`epsilon` must be in [0, 1], got {epsilon}.")
-    batch_shape = q_psi.shape[:-1]
-    n_options = q_psi.shape[-1]
-    greedy = q_psi.argmax(dim=-1)
-    random = torch.randint(n_options, batch_shape, generator=generator, device=q_psi.device)
-    explore = torch.rand(batch_shape, generator=generator, device=q_psi.device) < epsilon
-    return torch.where(explore, random, greedy)
+    flat_options = torch.multinomial(option_probs.reshape(-1, option_probs.shape[-1]), num_samples=1)
+    return flat_options.reshape(option_probs.shape[:-1])
 
 
-def select_options_boltzmann(q_psi: Tensor, temperature: float, generator: torch.Generator | None = None) -> Tensor:
-    """Sample options from the Boltzmann policy ``softmax(Q_psi(s, .) / T)``.
-
-    Args:
-        q_psi: shape ``[*B, n_options]``.
-        temperature: ``T > 0``.
-        generator: optional ``torch.Generator`` on ``q_psi``'s device.
-
-    Returns:
-        Option indices, ``torch.long``, shape ``[*B]``.
-    """
-    probs = boltzmann_option_probs(q_psi, temperature)
-    flat_probs = probs.reshape(-1, probs.shape[-1])
-    flat_options = torch.multinomial(flat_probs, num_samples=1, generator=generator)
-    return flat_options.reshape(q_psi.shape[:-1])
-
-
-def sample_termination(beta: Tensor, generator: torch.Generator | None = None) -> Tensor:
+def sample_termination(beta: Tensor) -> Tensor:
     """Sample the termination event ``b ~ Bernoulli(beta_omega(s))``.
 
     Args:
         beta: termination probabilities in ``[0, 1]``, shape ``[*B]``.
-        generator: optional ``torch.Generator`` on ``beta``'s device.
 
     Returns:
         Boolean, shape ``[*B]``; ``True`` where the option terminates.
     """
-    return torch.rand(beta.shape, generator=generator, device=beta.device) < beta
+    return torch.rand(beta.shape, device=beta.device) < beta
 
 
 def call_and_return_option(
@@ -650,7 +627,7 @@ def call_and_return_option(
 
     Args:
         prev_option: omega_{t-1}, long ``[*B]`` (any value where an episode starts).
-        beta_fired: bool ``[*B]``, the sampled termination of omega_{t-1} at s_t.
+        beta_fired: bool ``[*B]``, whether omega_{t-1} terminated at s_t.
         new_option: the option pi_Omega chose at s_t, long ``[*B]``.
         episode_start: bool ``[*B]``, True at the first step of an episode.
 

@@ -53,10 +53,9 @@ def option_value(q_psi: torch.Tensor, config) -> torch.Tensor:
     """
     if config.option_value == "max":
         return losses.option_values(q_psi)
-    if config.option_selection == "boltzmann":
-        probs = losses.boltzmann_option_probs(q_psi, config.option_temperature)
-    else:
-        probs = losses.epsilon_greedy_option_probs(q_psi, config.option_epsilon)
+    probs = losses.policy_over_options_probs(
+        q_psi, config.option_selection, config.option_epsilon, config.option_temperature
+    )
     return losses.option_values(q_psi, probs)
 
 

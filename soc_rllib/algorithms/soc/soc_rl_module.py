@@ -26,6 +26,7 @@ from ray.rllib.core.rl_module.apis import InferenceOnlyAPI, TargetNetworkAPI
 from ray.rllib.core.rl_module.torch import TorchRLModule
 from ray.rllib.utils.annotations import override
 
+from soc_rllib.algorithms.soc import losses
 from soc_rllib.algorithms.soc.sequence_replay import OPTIONS
 from soc_rllib.models.critics import RecurrentCriticEnsemble
 from soc_rllib.models.option_networks import OptionPolicy, TerminationNetwork
@@ -44,6 +45,8 @@ BETA_NEXT = "beta_next"
 
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
 NO_OPTION = -1
+GREEDY_TERMINATION_THRESHOLD = 0.5
+"""At inference an option ends where its beta exceeds this, instead of by a Bernoulli draw."""
 # target_entropy="auto", discrete actions: this fraction of the uniform policy's entropy log |A|.
 AUTO_ENTROPY_FRACTION = 0.5
 
@@ -158,12 +161,15 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
             {"h": state["beta_h"], "c": state["beta_c"]},
         )
         beta = beta[:, 0]  # [N, O]: beta(s_t, .) after the previous option
-        has_option = previous >= 0
+        episode_start = previous == NO_OPTION
         beta_previous = beta.gather(-1, previous.clamp(min=0).unsqueeze(-1)).squeeze(-1)
-        ends = torch.bernoulli(beta_previous).bool() if explore else beta_previous > 0.5
-        fired = ends & has_option
-        switched = fired | ~has_option
-        option = torch.where(switched, self._select_options(q_psi, explore), previous)
+        if explore:
+            ends = losses.sample_termination(beta_previous)
+        else:
+            ends = beta_previous > GREEDY_TERMINATION_THRESHOLD
+        fired = ends & ~episode_start
+        switched = fired | episode_start
+        option = losses.call_and_return_option(previous, fired, self._select_options(q_psi, explore), episode_start)
 
         dist_inputs, policy_state = self.policy.unroll(
             features.unsqueeze(1), option.unsqueeze(1), {"h": state["policy_h"], "c": state["policy_c"]}
@@ -174,7 +180,7 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
             OPTION: option.unsqueeze(1),
             OPTION_SWITCHED: switched.unsqueeze(1),
             BETA_FIRED: fired.unsqueeze(1),
-            BETA: torch.where(has_option, beta_previous, torch.ones_like(beta_previous)).unsqueeze(1),
+            BETA: torch.where(episode_start, torch.ones_like(beta_previous), beta_previous).unsqueeze(1),
             Columns.STATE_OUT: {
                 OPTION: option,
                 "critic_h": critic_state["h"],
@@ -187,17 +193,17 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
         }
 
     def _select_options(self, q_psi: torch.Tensor, explore: bool) -> torch.Tensor:
-        """The policy over options: greedy at inference, epsilon-greedy or Boltzmann when exploring."""
-        greedy = q_psi.argmax(dim=-1)
+        """The policy over options: greedy at inference, a draw from pi_Omega when exploring.
+
+        pi_Omega is the distribution whose expectation the Learner's ``option_value="policy"`` takes.
+        """
         if not explore:
-            return greedy
+            return q_psi.argmax(dim=-1)
         cfg = self.model_config
-        if cfg["option_selection"] == "boltzmann":
-            probs = torch.softmax(q_psi / cfg["option_temperature"], dim=-1)
-            return torch.multinomial(probs, 1).squeeze(-1)
-        random = torch.randint_like(greedy, self.num_options)
-        explore_mask = torch.rand(greedy.shape, device=greedy.device) < cfg["option_epsilon"]
-        return torch.where(explore_mask, random, greedy)
+        probs = losses.policy_over_options_probs(
+            q_psi, cfg["option_selection"], cfg["option_epsilon"], cfg["option_temperature"]
+        )
+        return losses.sample_options(probs)
 
     def _sample_actions(self, dist_inputs: torch.Tensor, explore: bool) -> torch.Tensor:
         if self.discrete:
