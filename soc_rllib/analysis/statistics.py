@@ -6,10 +6,11 @@ and runs until beta fires or the episode ends. The duration of a call is its
 number of steps. When beta fires and the policy over options picks the same
 option again, that is a new call (the old one terminated, the new one starts
 with a fresh decision): calls are split at every switch, every beta firing and
-every episode end. This is the definition behind SOC's training metric
-``options/mean_duration_steps`` (steps / option starts), so both agree. The
-lengths of runs of the same option that ignore such re-selections are reported
-as well (``mean_run_length_steps``), with the number of re-selections. A call
+every episode end. Usage, the mean duration (steps / option starts) and the
+termination rate come from ``OptionCounts``, as SOC's training metrics
+(``options/...``) do, so both agree. The lengths of runs of the same option
+that ignore such re-selections are reported as well
+(``mean_run_length_steps``), with the number of re-selections. A call
 still running when its episode ends is cut there (``ended_by: "episode_end"``).
 
 Termination rate: beta firings per step (SOC's training metric); per option,
@@ -22,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from soc_rllib.algorithms.soc.option_counts import OptionCounts
 from soc_rllib.analysis.rollout import NO_SUBTASK, SUBTASKS, Rollout
 
 CORRELATION_MEASURE_DISCRETE = (
@@ -89,7 +91,9 @@ def option_statistics(rollout: Rollout, num_options: int) -> dict[str, Any]:
     """Usage, durations, termination rates and (DoorKey) sub-tasks, per option and overall."""
     n = rollout.num_steps
     options = rollout.option
-    steps_per_option = np.bincount(options, minlength=num_options)
+    counts = OptionCounts.of_steps(options, rollout.option_switched, rollout.beta_fired, num_options)
+    steps_per_option = counts.steps
+    usage = counts.usage()
     calls = option_calls(options, rollout.option_switched, rollout.beta_fired, rollout.episode)
     # Runs of one option identity: split at changes and episode starts only.
     run_start = episode_starts(rollout.episode)
@@ -107,7 +111,7 @@ def option_statistics(rollout: Rollout, num_options: int) -> dict[str, Any]:
             {
                 "option": o,
                 "steps": int(steps_per_option[o]),
-                "usage": float(steps_per_option[o] / n),
+                "usage": float(usage[o]),
                 "duration": _duration_summary(lengths),
                 "termination_rate": float(ended_by_beta_per_option[o] / steps_per_option[o])
                 if steps_per_option[o]
@@ -117,12 +121,12 @@ def option_statistics(rollout: Rollout, num_options: int) -> dict[str, Any]:
     stats: dict[str, Any] = {
         "num_steps": int(n),
         "num_episodes": rollout.num_episodes,
-        "usage": [float(u) for u in steps_per_option / n],
+        "usage": [float(u) for u in usage],
         "duration": _duration_summary(calls["length"]),
-        "mean_duration_steps": float(calls["length"].mean()),
+        "mean_duration_steps": counts.mean_duration_steps(),
         "mean_run_length_steps": float(run_lengths.mean()),
         "num_reselections": int(reselected.sum()),
-        "termination_rate": float(rollout.beta_fired.sum() / n),
+        "termination_rate": counts.termination_rate(),
         "per_option": per_option,
         "episode_return": [float(r) for r in rollout.episode_return],
         "episode_length": [int(v) for v in np.bincount(rollout.episode, minlength=rollout.num_episodes)],

@@ -62,6 +62,7 @@ from ray.tune.result import TIME_TOTAL_S, TIMESTEPS_TOTAL
 
 from soc_rllib.algorithms.a2c.a2c import A2CConfig
 from soc_rllib.algorithms.a2c.a2c_learner import MEAN_ADVANTAGE_KEY, MEAN_VALUE_KEY
+from soc_rllib.algorithms.soc.option_counts import option_metric_names
 from soc_rllib.algorithms.soc.soc import NUM_TRANSITIONS_TRAINED_LIFETIME, OPTION_STATS, SOCConfig
 from soc_rllib.algorithms.soc.soc_learner import (
     ALPHA,
@@ -190,12 +191,7 @@ def option_metrics(config: AlgorithmConfig) -> tuple[str, ...]:
     """The option statistics SOC-family algorithms log under ``options`` (none for other algorithms)."""
     if not isinstance(config, SOCConfig):
         return ()
-    per_option = [
-        name
-        for option in range(config.num_options)
-        for name in (f"usage_option_{option}", f"mean_duration_option_{option}")
-    ]
-    return (*per_option, "mean_duration_steps", "termination_rate")
+    return option_metric_names(config.num_options)
 
 
 def replay_buffer_keys(config: AlgorithmConfig) -> tuple[str, ...]:

@@ -48,6 +48,7 @@ from ray.rllib.utils.numpy import convert_to_numpy
 from ray.rllib.utils.serialization import deserialize_type
 
 from soc_rllib.algorithms.presets import library_default, preset
+from soc_rllib.algorithms.soc.option_counts import OptionCounts
 from soc_rllib.algorithms.soc.sequence_replay import SEQUENCE_LENGTHS, SequenceEpisodeReplayBuffer
 from soc_rllib.algorithms.validation import (
     check_discount_and_clipping,
@@ -433,7 +434,7 @@ class SOC(Algorithm):
         self._updates_owed = 0.0
         self._transitions_trained = 0
         self._option_counts_iteration = -1
-        self._option_counts: dict[str, Any] = {}
+        self._option_counts = OptionCounts.zeros(config.num_options)
         # Sequences that start an episode start from the module's initial state.
         results = self.learner_group.foreach_learner(
             lambda learner: convert_to_numpy(learner.module[DEFAULT_MODULE_ID].get_initial_state())
@@ -562,8 +563,7 @@ class SOC(Algorithm):
         """Option usage, mean option duration and termination rate over this iteration's samples."""
         if self._option_counts_iteration != self.iteration:  # a new train() call: restart the tally
             self._option_counts_iteration = self.iteration
-            self._option_counts = {"steps": 0, "starts": 0, "fired": 0, "per_option": np.zeros(self.config.num_options)}
-            self._option_counts["starts_per_option"] = np.zeros(self.config.num_options)
+            self._option_counts = OptionCounts.zeros(self.config.num_options)
         sampled = [e for e in episodes if len(e)]
         if not sampled:
             return
@@ -571,19 +571,8 @@ class SOC(Algorithm):
         def column(key: str) -> np.ndarray:
             return np.concatenate([np.asarray(e.get_extra_model_outputs(key)).reshape(-1) for e in sampled])
 
-        counts = self._option_counts
-        options = column("option")
-        counts["per_option"] += np.bincount(options, minlength=self.config.num_options)
-        switched = column("option_switched").astype(bool)
-        counts["starts"] += int(switched.sum())
-        counts["starts_per_option"] += np.bincount(options[switched], minlength=self.config.num_options)
-        counts["fired"] += int(column("beta_fired").sum())
-        counts["steps"] += len(options)
-        steps = counts["steps"]
-        for option, count in enumerate(counts["per_option"]):
-            self.metrics.log_value((OPTION_STATS, f"usage_option_{option}"), count / steps, window=1)
-            # Steps per call of this option (soc_rllib.analysis.statistics defines a call); 0: not used.
-            starts = counts["starts_per_option"][option]
-            self.metrics.log_value((OPTION_STATS, f"mean_duration_option_{option}"), count / max(starts, 1), window=1)
-        self.metrics.log_value((OPTION_STATS, "mean_duration_steps"), steps / max(counts["starts"], 1), window=1)
-        self.metrics.log_value((OPTION_STATS, "termination_rate"), counts["fired"] / steps, window=1)
+        self._option_counts += OptionCounts.of_steps(
+            column("option"), column("option_switched"), column("beta_fired"), self.config.num_options
+        )
+        for name, value in self._option_counts.metrics().items():
+            self.metrics.log_value((OPTION_STATS, name), value, window=1)
