@@ -8,7 +8,7 @@ termination) only ever sees its own component's gradient.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import torch
 from ray.rllib.core.columns import Columns
@@ -59,6 +59,84 @@ def option_value(q_psi: torch.Tensor, config) -> torch.Tensor:
     return losses.option_values(q_psi, probs)
 
 
+class PolicyTerms(NamedTuple):
+    """What the intra-option critics and the policy of the option in use give the losses."""
+
+    q_phi_taken: torch.Tensor  # [2, N, T]: each twin's Q_phi(s_t, omega_t, a_t)
+    inter_target: torch.Tensor  # [N, T]: the soft target of Q_psi(s_t, omega_t)
+    policy_loss: torch.Tensor  # scalar
+    entropy: torch.Tensor  # [N, T]: of pi(. | s_t, omega_t), a one-sample estimate for continuous actions
+
+
+def discrete_policy_terms(
+    module, batch: dict[str, Any], fwd_out: dict[str, torch.Tensor], alpha: torch.Tensor
+) -> PolicyTerms:
+    """Discrete actions: expectations over every action (eqs. 3.19, 3.20)."""
+    options = batch[OPTIONS].unsqueeze(-1)
+    hidden, target_hidden = fwd_out[CRITIC_HIDDEN][:, :, :-1], fwd_out[TARGET_CRITIC_HIDDEN][:, :, :-1]
+    q_phi = gather_last(module.critics.intra_q_discrete(hidden).transpose(-1, -2), options)  # [2, N, T, A]
+    with torch.no_grad():
+        q_phi_target = gather_last(module.target_critics.intra_q_discrete(target_hidden).transpose(-1, -2), options)
+    log_pi = torch.log_softmax(fwd_out[POLICY_OUT], dim=-1)
+    pi = log_pi.exp()
+    alpha = alpha.unsqueeze(-1)
+    return PolicyTerms(
+        q_phi_taken=gather_last(q_phi, batch[Columns.ACTIONS]),
+        inter_target=losses.inter_q_target_discrete(pi, log_pi, q_phi_target.min(dim=0).values, alpha),
+        policy_loss=losses.intra_option_policy_loss_discrete(
+            pi, log_pi, q_phi.min(dim=0).values, alpha, batch[LOSS_MASK]
+        ),
+        entropy=-(pi * log_pi).sum(-1),
+    )
+
+
+def continuous_policy_terms(
+    module, batch: dict[str, Any], fwd_out: dict[str, torch.Tensor], alpha: torch.Tensor
+) -> PolicyTerms:
+    """Continuous actions: one reparameterised tanh-Gaussian sample per step (eqs. 3.14, 3.16, 3.17)."""
+    options = batch[OPTIONS]
+    critics = module.critics
+    hidden, target_hidden = fwd_out[CRITIC_HIDDEN][:, :, :-1], fwd_out[TARGET_CRITIC_HIDDEN][:, :, :-1]
+    sampled, log_pi_sampled = module.squashed_gaussian_sample(fwd_out[POLICY_OUT])
+    with torch.no_grad():
+        q_target_sampled = gather_last(module.target_critics.intra_q_continuous(target_hidden, sampled), options)
+    q_frozen_sampled = gather_last(critics.intra_q_continuous(hidden, sampled, frozen=True), options)
+    return PolicyTerms(
+        q_phi_taken=gather_last(critics.intra_q_continuous(hidden, batch[Columns.ACTIONS]), options),
+        inter_target=losses.inter_q_target_continuous(log_pi_sampled, q_target_sampled.min(dim=0).values, alpha),
+        policy_loss=losses.intra_option_policy_loss_continuous(
+            log_pi_sampled, q_frozen_sampled.min(dim=0).values, alpha, batch[LOSS_MASK]
+        ),
+        entropy=-log_pi_sampled,
+    )
+
+
+def intra_option_target(
+    config,
+    batch: dict[str, Any],
+    beta_next: torch.Tensor,
+    q_psi_next_target: torch.Tensor,
+    alpha: torch.Tensor,
+    entropy: torch.Tensor,
+) -> torch.Tensor:
+    """The intra-option critics' target: one step (eq. 3.15), or Peng's Q(lambda) with ``td_lambda > 0``.
+
+    Q(lambda) adds the soft value's entropy term ``alpha * entropy`` where it continues along the sequence.
+    """
+    options, rewards, terminated = batch[OPTIONS], batch[Columns.REWARDS], batch[Columns.TERMINATEDS]
+    beta = beta_next.detach()
+    q_next_current_option = gather_last(q_psi_next_target, options)
+    v_next = option_value(q_psi_next_target, config)
+    if config.td_lambda == 0.0:
+        return losses.intra_q_target(rewards, terminated, config.gamma, beta, q_next_current_option, v_next)
+    u_next = (1.0 - beta) * q_next_current_option + beta * v_next
+    soft_bonus = (alpha * entropy).detach()
+    soft_bonus_next = torch.cat([soft_bonus[:, 1:], torch.zeros_like(soft_bonus[:, :1])], dim=1)
+    steps = torch.arange(rewards.shape[1], device=rewards.device)
+    valid = steps < batch[SEQUENCE_LENGTHS].unsqueeze(-1)
+    return losses.lambda_returns(rewards, terminated, config.gamma, u_next, soft_bonus_next, valid, config.td_lambda)
+
+
 def soc_loss_terms(module, config, batch: dict[str, Any], fwd_out: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
     """Every loss of thesis Algorithm 1 on one batch of sequences, with the tensors behind them.
 
@@ -66,98 +144,48 @@ def soc_loss_terms(module, config, batch: dict[str, Any], fwd_out: dict[str, tor
     the termination advantage from the online inter-option critics. With a
     learned temperature, ``alpha_loss`` is SAC's automatic-entropy loss per option.
     """
-    critics, target_critics = module.critics, module.target_critics
-    mask = batch[LOSS_MASK]
-    options, actions = batch[OPTIONS], batch[Columns.ACTIONS]
-    rewards, terminated = batch[Columns.REWARDS], batch[Columns.TERMINATEDS]
+    mask, options = batch[LOSS_MASK], batch[OPTIONS]
     hidden, target_hidden = fwd_out[CRITIC_HIDDEN], fwd_out[TARGET_CRITIC_HIDDEN]  # [2, N, T+1, H]
     alpha_per_option = module.alpha(config.alpha)  # [O]
     alpha = alpha_per_option.detach()[options.long()]  # [N, T]
 
     # Inter-option values at s_t and s_{t+1}: online and target twins [2, N, T+1, O].
-    q_psi = critics.inter_q(hidden)
+    q_psi = module.critics.inter_q(hidden)
     q_psi_taken = gather_last(q_psi[:, :, :-1], options)  # [2, N, T]
     q_psi_next_online = q_psi[:, :, 1:].min(dim=0).values.detach()  # [N, T, O]
     with torch.no_grad():
-        q_psi_next_target = target_critics.inter_q(target_hidden[:, :, 1:]).min(dim=0).values
+        q_psi_next_target = module.target_critics.inter_q(target_hidden[:, :, 1:]).min(dim=0).values
 
     # beta(s_{t+1}, omega_t): the option in use at t, judged in the next state.
     beta_next = gather_last(fwd_out[BETA_NEXT], options)
 
-    # Intra-option critics and the policy of the option in use.
-    if module.discrete:
-        q_phi = gather_last(critics.intra_q_discrete(hidden[:, :, :-1]).transpose(-1, -2), options.unsqueeze(-1))
-        with torch.no_grad():
-            q_phi_target = gather_last(
-                target_critics.intra_q_discrete(target_hidden[:, :, :-1]).transpose(-1, -2), options.unsqueeze(-1)
-            )  # [2, N, T, A]
-        log_pi = torch.log_softmax(fwd_out[POLICY_OUT], dim=-1)
-        pi = log_pi.exp()
-        q_phi_taken = gather_last(q_phi, actions)
-        inter_target = losses.inter_q_target_discrete(pi, log_pi, q_phi_target.min(dim=0).values, alpha.unsqueeze(-1))
-        policy_loss = losses.intra_option_policy_loss_discrete(
-            pi, log_pi, q_phi.min(dim=0).values, alpha.unsqueeze(-1), mask
-        )
-        entropy = -(pi * log_pi).sum(-1)
-        expected_log_pi = -entropy
-    else:
-        sampled, log_pi_sampled = module.squashed_gaussian_sample(fwd_out[POLICY_OUT])
-        q_phi_taken = gather_last(critics.intra_q_continuous(hidden[:, :, :-1], actions), options)
-        with torch.no_grad():
-            q_target_sampled = gather_last(
-                target_critics.intra_q_continuous(target_hidden[:, :, :-1], sampled), options
-            )
-        q_frozen_sampled = gather_last(critics.intra_q_continuous(hidden[:, :, :-1], sampled, frozen=True), options)
-        inter_target = losses.inter_q_target_continuous(log_pi_sampled, q_target_sampled.min(dim=0).values, alpha)
-        policy_loss = losses.intra_option_policy_loss_continuous(
-            log_pi_sampled, q_frozen_sampled.min(dim=0).values, alpha, mask
-        )
-        entropy = -log_pi_sampled
-        expected_log_pi = log_pi_sampled
-
-    if config.td_lambda == 0.0:
-        intra_target = losses.intra_q_target(
-            rewards,
-            terminated,
-            config.gamma,
-            beta_next.detach(),
-            gather_last(q_psi_next_target, options),
-            option_value(q_psi_next_target, config),
-        )
-    else:
-        beta = beta_next.detach()
-        u_next = (1.0 - beta) * gather_last(q_psi_next_target, options) + beta * option_value(q_psi_next_target, config)
-        soft_bonus = (alpha * entropy).detach()
-        soft_bonus_next = torch.cat([soft_bonus[:, 1:], torch.zeros_like(soft_bonus[:, :1])], dim=1)
-        steps = torch.arange(rewards.shape[1], device=rewards.device)
-        valid = steps < batch[SEQUENCE_LENGTHS].unsqueeze(-1)
-        intra_target = losses.lambda_returns(
-            rewards, terminated, config.gamma, u_next, soft_bonus_next, valid, config.td_lambda
-        )
+    policy_terms = discrete_policy_terms if module.discrete else continuous_policy_terms
+    policy = policy_terms(module, batch, fwd_out, alpha)
+    intra_target = intra_option_target(config, batch, beta_next, q_psi_next_target, alpha, policy.entropy)
     terms = {
-        INTER_Q_LOSS: losses.inter_q_loss(tuple(q_psi_taken), inter_target, mask),
-        INTRA_Q_LOSS: losses.intra_q_loss(tuple(q_phi_taken), intra_target, mask),
-        POLICY_LOSS: policy_loss,
+        INTER_Q_LOSS: losses.inter_q_loss(tuple(q_psi_taken), policy.inter_target, mask),
+        INTRA_Q_LOSS: losses.intra_q_loss(tuple(policy.q_phi_taken), intra_target, mask),
+        POLICY_LOSS: policy.policy_loss,
         TERMINATION_LOSS: losses.termination_loss(
             beta_next,
             gather_last(q_psi_next_online, options),
             option_value(q_psi_next_online, config),
-            terminated,
+            batch[Columns.TERMINATEDS],
             config.termination_margin,
             mask,
             normalize=config.normalize_termination_advantage,
         ),
-        "inter_target": inter_target,
+        "inter_target": policy.inter_target,
         "intra_target": intra_target,
         "q_psi_taken": q_psi_taken,
-        "q_phi_taken": q_phi_taken,
-        "entropy": entropy,
+        "q_phi_taken": policy.q_phi_taken,
+        "entropy": policy.entropy,
         "beta_next": beta_next,
         "alpha_per_option": alpha_per_option.detach(),
     }
     if module.learns_alpha:
         log_alpha = module.temperature.log_alpha[options.long()]
-        terms[ALPHA_LOSS] = losses.alpha_loss(log_alpha, expected_log_pi, module.target_entropy, mask)
+        terms[ALPHA_LOSS] = losses.alpha_loss(log_alpha, -policy.entropy, module.target_entropy, mask)
     return terms
 
 
