@@ -58,16 +58,9 @@ class RecurrentCriticEnsemble(nn.Module):
         """
         n, t = obs.shape[:2]
         features = self.encoder(obs.reshape(n * t, *obs.shape[2:]))  # [N*T, M, F]
-        gates = self.lstm.input_gates(features.transpose(0, 1).contiguous())  # [M, N*T, 4H]
-        # unbind, not indexing: its backward is one stack instead of a zero-filled copy per step.
-        gates = gates.view(NUM_TWINS, n, t, -1).unbind(dim=2)
-        h, c = state["h"].transpose(0, 1), state["c"].transpose(0, 1)  # [M, N, H]
-        hidden = []
-        for gates_t in gates:  # the recurrence; twins and batch are batched
-            h, c = self.lstm.step(gates_t, h, c)
-            hidden.append(h)
-        final = {"h": h.transpose(0, 1), "c": c.transpose(0, 1)}
-        return torch.stack(hidden, dim=2), final
+        twin_major = features.view(n, t, NUM_TWINS, -1).permute(2, 0, 1, 3)  # [M, N, T, F]
+        hidden, (h, c) = self.lstm.unroll(twin_major, (state["h"], state["c"]))
+        return hidden, {"h": h, "c": c}
 
     def inter_q(self, hidden: torch.Tensor) -> torch.Tensor:
         """Q_psi1, Q_psi2: ``[twins, *B, H]`` -> ``[2, *B, |Omega|]``."""

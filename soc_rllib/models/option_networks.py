@@ -112,22 +112,11 @@ class OptionPolicy(nn.Module):
         if self.state_abstraction:
             core_out, (h, c), _ = self.core.forward_sequence(features, (h, c), options)
         else:
-            core_out, (h, c) = self._unroll_lstm(features, h, c)
+            hidden, (h, c) = self.core.unroll(features.unsqueeze(0), (h, c))
+            core_out = hidden[0]
         per_option = self.heads.forward_shared(core_out)  # [N, T, O, head]
         index = options.long()[..., None, None].expand(*options.shape, 1, per_option.shape[-1])
         return per_option.gather(-2, index).squeeze(-2), {"h": h, "c": c}
-
-    def _unroll_lstm(
-        self, features: torch.Tensor, h: torch.Tensor, c: torch.Tensor
-    ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
-        n, t, _ = features.shape
-        gates = self.core.input_gates(features.reshape(1, n * t, -1)).view(1, n, t, -1).unbind(dim=2)
-        h, c = h.transpose(0, 1), c.transpose(0, 1)  # [1, N, H]
-        outputs = []
-        for gates_t in gates:
-            h, c = self.core.step(gates_t, h, c)
-            outputs.append(h[0])
-        return torch.stack(outputs, dim=1), (h.transpose(0, 1), c.transpose(0, 1))
 
 
 class TerminationNetwork(nn.Module):
@@ -158,12 +147,6 @@ class TerminationNetwork(nn.Module):
         self, inputs: torch.Tensor, state: dict[str, torch.Tensor]
     ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """``inputs [N, T, F]`` from ``state`` (``[N, 1, H]`` each) -> beta ``[N, T, O]`` and the final state."""
-        n, t, _ = inputs.shape
-        gates = self.lstm.input_gates(inputs.reshape(1, n * t, -1)).view(1, n, t, -1).unbind(dim=2)
-        h, c = state["h"].transpose(0, 1), state["c"].transpose(0, 1)  # [1, N, H]
-        hidden = []
-        for gates_t in gates:
-            h, c = self.lstm.step(gates_t, h, c)
-            hidden.append(h[0])
-        logits = self.heads.forward_shared(torch.stack(hidden, dim=1))  # [N, T, O, 1]
-        return torch.sigmoid(logits).squeeze(-1), {"h": h.transpose(0, 1), "c": c.transpose(0, 1)}
+        hidden, (h, c) = self.lstm.unroll(inputs.unsqueeze(0), (state["h"], state["c"]))
+        logits = self.heads.forward_shared(hidden[0])  # [N, T, O, 1]
+        return torch.sigmoid(logits).squeeze(-1), {"h": h, "c": c}

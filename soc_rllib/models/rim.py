@@ -240,6 +240,23 @@ class GroupLSTMCell(nn.Module):
         h_new = o * torch.tanh(c_new)
         return h_new, c_new
 
+    def unroll(self, x: torch.Tensor, state: RIMState) -> tuple[torch.Tensor, RIMState]:
+        """Run over time from ``state`` (``(h, c)``, each ``[N, K, H]``) on mechanism-major ``x [K, N, T, in]``.
+
+        Returns the hidden state of every step, mechanism-major ``[K, N, T, H]``, and
+        the final ``(h, c)``, each ``[N, K, H]``. The input gates of all steps are one
+        op; only the recurrence loops over T.
+        """
+        k, n, steps, _ = x.shape
+        gates = self.input_gates(x.reshape(k, n * steps, -1)).view(k, n, steps, -1)
+        h, c = state[0].transpose(0, 1), state[1].transpose(0, 1)
+        hidden = []
+        # unbind, not indexing: its backward is one stack instead of a zero-filled copy per step.
+        for gates_t in gates.unbind(dim=2):
+            h, c = self.step(gates_t, h, c)
+            hidden.append(h)
+        return torch.stack(hidden, dim=2), (h.transpose(0, 1), c.transpose(0, 1))
+
     def forward(self, x: torch.Tensor, state: RIMState | None = None) -> RIMState:
         if state is None:
             state = self.initial_state(x.shape[0])

@@ -167,6 +167,33 @@ def test_group_lstm_cell_is_one_torch_lstm_per_mechanism_and_keeps_c_distinct():
     assert not torch.allclose(h1, c1)
 
 
+def test_group_lstm_unroll_equals_a_loop_of_single_steps_in_value_and_gradient():
+    """The one unroll of the critics, OC's policy core and beta against the cell's step-by-step ``forward``."""
+    torch.manual_seed(0)
+    cell = GroupLSTMCell(2, 5, 4)
+    x = torch.randn(2, 3, 6, 5, requires_grad=True)  # [K, N, T, in]
+    h0, c0 = torch.randn(3, 2, 4, requires_grad=True), torch.randn(3, 2, 4, requires_grad=True)
+    weights = torch.randn(2, 3, 6, 4)  # a loss that weighs every step's hidden state differently
+
+    def loss_and_gradients(hidden, final):
+        loss = (hidden * weights).sum() + final[0].square().sum() + final[1].sum()
+        return torch.autograd.grad(loss, (x, h0, c0, *cell.parameters()))
+
+    hidden, final = cell.unroll(x, (h0, c0))
+    unrolled = loss_and_gradients(hidden, final)
+    state, steps = (h0, c0), []
+    for t in range(x.shape[2]):
+        state = cell(x[:, :, t].transpose(0, 1), state)
+        steps.append(state[0].transpose(0, 1))
+    stepped = loss_and_gradients(torch.stack(steps, dim=2), state)
+
+    assert hidden.shape == (2, 3, 6, 4) and final[0].shape == final[1].shape == (3, 2, 4)
+    torch.testing.assert_close(hidden, torch.stack(steps, dim=2))
+    torch.testing.assert_close(final, state)
+    for grad_unrolled, grad_stepped in zip(unrolled, stepped, strict=True):
+        torch.testing.assert_close(grad_unrolled, grad_stepped)
+
+
 def test_initial_state_is_zeros_not_random():
     cell = make_cell()
     h, c = cell.initial_state(5)
