@@ -455,64 +455,90 @@ class RIMCell(nn.Module):
         Returns ``(outputs [B, T, K*H], final (h, c), info)`` with ``info`` values
         ``[B, T, ...]``. Only the recurrence loops over T; everything else is batched.
         """
-        if x.dim() != 3 or x.shape[-1] != self.input_size:
-            raise ValueError(f"x must have shape [B, T, {self.input_size}], got {tuple(x.shape)}")
+        option = self._check_sequence(x, option, reset)
         batch, steps, _ = x.shape
-        if self.selector == "option":
-            if option is None:
-                raise ValueError("option is required by selector='option' (one option index per sample)")
-            if option.shape != (batch, steps):
-                raise ValueError(f"option must have shape {(batch, steps)}, got {tuple(option.shape)}")
-            option = option.long()
-        if reset is not None and reset.shape != (batch, steps):
-            raise ValueError(f"reset must have shape {(batch, steps)}, got {tuple(reset.shape)}")
         if state is None:
             state = self.initial_state(batch)
         h = state[0].transpose(0, 1).contiguous()  # [K, B, H]
         c = state[1].transpose(0, 1).contiguous()
-
-        options_tb = option.t().contiguous() if self.sep_comm else None  # [T, B]
-        comm = self._comm_weights()
-
-        if reset is not None:
-            keep = (~reset.bool()).t().to(h.dtype).view(steps, 1, batch, 1)
-            reset_steps = reset.any(0).tolist()
-        else:
-            keep, reset_steps = None, [False] * steps
-
+        keep = self._keep_masks(reset, steps, h.dtype)
         if self.selector == "option":
-            gx, masks, info = self._prepare_option(x, option)
-            # unbind, not gx[t]: indexing's backward fills a zero tensor of all steps per step.
-            gx, masks = gx.unbind(0), masks.unbind(0)
+            hidden, (h, c), info = self._unroll_option(x, option, h, c, keep)
         else:
-            pre = self._prepare_standard(x)
-            pre = {key: value.unbind(0) if key != "g_null" else value for key, value in pre.items()}
-            masks, probs = [], []
-
-        outputs = []
-        for t in range(steps):
-            if reset_steps[t]:
-                h = h * keep[t]
-                c = c * keep[t]
-            if self.selector == "option":
-                mask_t, gx_t = masks[t], gx[t]
-            else:
-                mask_t, gx_t, p_t = self._standard_select(h, pre, t)
-                masks.append(mask_t)
-                probs.append(p_t)
-            h, c = self._step(gx_t, mask_t, h, c, comm, None if options_tb is None else options_tb[t])
-            outputs.append(h)
-
-        out = torch.stack(outputs).permute(2, 0, 1, 3).reshape(batch, steps, self.output_size)
-        if self.selector == "standard":
-            info = {
-                "active": torch.stack(masks).squeeze(-1).permute(2, 0, 1),
-                "scores": torch.stack(probs).squeeze(-1).permute(2, 0, 1),
-            }
+            hidden, (h, c), info = self._unroll_standard(x, h, c, keep)
+        out = torch.stack(hidden).permute(2, 0, 1, 3).reshape(batch, steps, self.output_size)
         final = (h.transpose(0, 1).contiguous(), c.transpose(0, 1).contiguous())
         return out, final, info
 
     # ------------------------------------------------------------------ internals
+
+    def _check_sequence(
+        self, x: torch.Tensor, option: torch.Tensor | None, reset: torch.Tensor | None
+    ) -> torch.Tensor | None:
+        """Validate ``forward_sequence``'s inputs; returns the options as long (None for the standard selector)."""
+        if x.dim() != 3 or x.shape[-1] != self.input_size:
+            raise ValueError(f"x must have shape [B, T, {self.input_size}], got {tuple(x.shape)}")
+        batch, steps, _ = x.shape
+        if reset is not None and reset.shape != (batch, steps):
+            raise ValueError(f"reset must have shape {(batch, steps)}, got {tuple(reset.shape)}")
+        if self.selector != "option":
+            return None
+        if option is None:
+            raise ValueError("option is required by selector='option' (one option index per sample)")
+        if option.shape != (batch, steps):
+            raise ValueError(f"option must have shape {(batch, steps)}, got {tuple(option.shape)}")
+        return option.long()
+
+    @staticmethod
+    def _keep_masks(reset: torch.Tensor | None, steps: int, dtype: torch.dtype) -> list[torch.Tensor | None]:
+        """Per step, the mask ``[1, B, 1]`` that zeroes the state where an episode starts; None at steps without one."""
+        if reset is None:
+            return [None] * steps
+        keep = (~reset.bool()).t().to(dtype).view(steps, 1, reset.shape[0], 1)
+        return [keep[t] if starts else None for t, starts in enumerate(reset.any(0).tolist())]
+
+    def _unroll_option(
+        self, x: torch.Tensor, option: torch.Tensor, h: torch.Tensor, c: torch.Tensor, keep: list[torch.Tensor | None]
+    ) -> tuple[list[torch.Tensor], RIMState, dict[str, torch.Tensor]]:
+        """SOC's recurrence: the selection ignores the state, so every step's is computed before the loop.
+
+        Mechanism-major state in and out; returns each step's ``h`` ``[K, B, H]``.
+        """
+        comm = self._comm_weights()
+        options = option.t().contiguous() if self.sep_comm else None  # [T, B]
+        gx, masks, info = self._prepare_option(x, option)
+        hidden = []
+        # unbind, not gx[t]: indexing's backward fills a zero tensor of all steps per step.
+        for t, (gx_t, mask_t, keep_t) in enumerate(zip(gx.unbind(0), masks.unbind(0), keep, strict=True)):
+            if keep_t is not None:
+                h, c = h * keep_t, c * keep_t
+            h, c = self._step(gx_t, mask_t, h, c, comm, None if options is None else options[t])
+            hidden.append(h)
+        return hidden, (h, c), info
+
+    def _unroll_standard(
+        self, x: torch.Tensor, h: torch.Tensor, c: torch.Tensor, keep: list[torch.Tensor | None]
+    ) -> tuple[list[torch.Tensor], RIMState, dict[str, torch.Tensor]]:
+        """A2C-RIM's recurrence: each step selects from the state before it (Goyal et al.'s input attention).
+
+        Mechanism-major state in and out; returns each step's ``h`` ``[K, B, H]``.
+        """
+        comm = self._comm_weights()
+        pre = {key: value if key == "g_null" else value.unbind(0) for key, value in self._prepare_standard(x).items()}
+        hidden, masks, probs = [], [], []
+        for t, keep_t in enumerate(keep):
+            if keep_t is not None:
+                h, c = h * keep_t, c * keep_t
+            mask_t, gx_t, p_t = self._standard_select(h, pre, t)
+            h, c = self._step(gx_t, mask_t, h, c, comm, None)
+            hidden.append(h)
+            masks.append(mask_t)
+            probs.append(p_t)
+        info = {
+            "active": torch.stack(masks).squeeze(-1).permute(2, 0, 1),
+            "scores": torch.stack(probs).squeeze(-1).permute(2, 0, 1),
+        }
+        return hidden, (h, c), info
 
     def _require_option_selector(self, what: str) -> None:
         if self.selector != "option":
