@@ -87,6 +87,12 @@ def check_mechanisms(config) -> None:
         fail(config, f"top_k must be an integer in [1, num_mechanisms={config.num_mechanisms}], got {top_k!r}")
 
 
+def check_network_settings(config) -> None:
+    """The settings SOC and A2C share (``network_settings.py``): positive sizes, Adam's epsilon > 0."""
+    check_positive_ints(config, "encoder_hidden_size", "comm_num_heads", "comm_key_size")
+    check_number(config, "adam_epsilon", low=0, low_open=True)
+
+
 def check_env(config) -> None:
     """A named env must be ours or registered with Ray by the user."""
     if isinstance(config.env, str):

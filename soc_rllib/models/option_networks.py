@@ -18,12 +18,6 @@ from torch import nn
 from soc_rllib.models.encoders import make_encoder
 from soc_rllib.models.rim import GroupLinear, GroupLSTMCell, RIMCell
 
-ENCODER_HIDDEN = 64
-TERMINATION_HIDDEN = 32
-# Eq. 3.22 is one softmax attention; with 6-unit mechanisms a small key suffices.
-COMM_NUM_HEADS = 1
-COMM_KEY_SIZE = 16
-
 
 class OptionPolicy(nn.Module):
     """pi(a | s, omega): encoder -> recurrent core -> per-option head.
@@ -42,12 +36,15 @@ class OptionPolicy(nn.Module):
         top_k: int,
         mechanism_hidden_size: int,
         value_size: int,
+        encoder_hidden_size: int,
+        comm_num_heads: int,
+        comm_key_size: int,
         sharing: tuple[str, ...] = (),
     ) -> None:
         super().__init__()
         self.num_options = num_options
         self.state_abstraction = state_abstraction
-        self.encoder = make_encoder(observation_space, ENCODER_HIDDEN, members=1)
+        self.encoder = make_encoder(observation_space, encoder_hidden_size, members=1)
         features = self.encoder.output_size
         if state_abstraction:
             self.core = RIMCell(
@@ -61,8 +58,8 @@ class OptionPolicy(nn.Module):
                 joint_p="JointP" in sharing,
                 sep_v="SepV" in sharing,
                 sep_comm="SepComm" in sharing,
-                comm_num_heads=COMM_NUM_HEADS,
-                comm_key_size=COMM_KEY_SIZE,
+                comm_num_heads=comm_num_heads,
+                comm_key_size=comm_key_size,
             )
             core_output = self.core.output_size
         else:
@@ -128,9 +125,7 @@ class TerminationNetwork(nn.Module):
     lives in the module state with the others. Output ``[N, T, O]``.
     """
 
-    def __init__(
-        self, input_size: int, num_options: int, hidden_size: int = TERMINATION_HIDDEN, bias_init: float | None = None
-    ) -> None:
+    def __init__(self, input_size: int, num_options: int, hidden_size: int, bias_init: float | None = None) -> None:
         super().__init__()
         self.hidden_size = hidden_size
         self.lstm = GroupLSTMCell(1, input_size, hidden_size)

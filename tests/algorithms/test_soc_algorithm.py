@@ -50,6 +50,11 @@ from soc_rllib.algorithms.soc.soc_rl_module import BETA_FIRED, OPTION, OPTION_SW
             "must be SequenceEpisodeReplayBuffer or a subclass",
         ),
         ({"replay_buffer_config": {"type": "no.such.Buffer"}}, "got 'no.such.Buffer'"),
+        ({"encoder_hidden_size": 0}, "SOCConfig: encoder_hidden_size must be an integer >= 1, got 0"),
+        ({"termination_hidden_size": 2.5}, "termination_hidden_size must be an integer >= 1, got 2.5"),
+        ({"comm_num_heads": True}, "comm_num_heads must be an integer >= 1, got True"),
+        ({"comm_key_size": -16}, "comm_key_size must be an integer >= 1, got -16"),
+        ({"adam_epsilon": 0.0}, "adam_epsilon must be > 0, got 0.0"),
     ],
 )
 def test_validate_rejects_impossible_settings(training, message):

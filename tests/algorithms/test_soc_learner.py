@@ -12,6 +12,7 @@ from test_soc_module import MINIGRID, batched_initial_state, build_module
 from soc_rllib import OCConfig, SOCConfig
 from soc_rllib.algorithms.soc.sequence_replay import LOSS_MASK, OPTIONS, SEQUENCE_LENGTHS
 from soc_rllib.algorithms.soc.soc_learner import ALPHA_LOSS, POLICY_LOSS, option_value, soc_loss_terms
+from soc_rllib.envs import make_env
 
 N, T = 4, 6
 
@@ -131,6 +132,14 @@ def test_termination_bias_init_sets_the_initial_beta():
     batch = random_batch(low)
     assert terms_of(low, config, batch)["beta_next"].mean() < 0.1  # sigmoid(-3) = 0.047, plus the weights' part
     assert 0.3 < terms_of(default, config, batch)["beta_next"].mean() < 0.7
+
+
+def test_adam_epsilon_reaches_every_optimiser():
+    assert SOCConfig().adam_epsilon == 1e-7
+    learner = SOCConfig().environment(MINIGRID).training(adam_epsilon=1e-5).build_learner(env=make_env(MINIGRID))
+    optimisers = dict(learner.get_optimizers_for_module("default_policy"))
+    assert set(optimisers) == {"critic", "actor", "termination"}
+    assert all(optimiser.param_groups[0]["eps"] == 1e-5 for optimiser in optimisers.values())
 
 
 @pytest.mark.parametrize(

@@ -10,6 +10,7 @@ from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 from ray.rllib.env.single_agent_episode import SingleAgentEpisode
 
 from soc_rllib import OCConfig, SOCConfig
+from soc_rllib.algorithms.network_settings import NETWORK_DEFAULTS
 from soc_rllib.algorithms.soc.sequence_replay import LOSS_MASK, OPTIONS, SEQUENCE_LENGTHS, SequenceEpisodeReplayBuffer
 from soc_rllib.algorithms.soc.soc_rl_module import BETA_FIRED, OPTION, OPTION_SWITCHED, SOCTorchRLModule
 from soc_rllib.envs import make_env
@@ -105,6 +106,39 @@ def test_continuous_actions_are_squashed_into_the_box():
     actions = out[Columns.ACTIONS]
     assert actions.shape == (6, 1, 2) and actions.dtype == torch.float32
     assert (actions.abs() < 1).all()
+
+
+def test_network_settings_default_to_socs_sizes_and_reach_the_networks():
+    default = build_module(env_name="SparseReacher-v0")  # vector observations: the MLP encoder
+    assert default.policy.encoder.first.out_features == 64 and default.termination.hidden_size == 32
+    assert (default.policy.core.comm_num_heads, default.policy.core.comm_key_size) == (1, 16)
+    module = build_module(
+        env_name="SparseReacher-v0",
+        encoder_hidden_size=24,
+        termination_hidden_size=12,
+        comm_num_heads=2,
+        comm_key_size=5,
+    )
+    assert module.policy.encoder.first.out_features == module.policy.encoder.second.out_features == 24
+    assert module.termination.lstm.hidden_size == 12
+    core = module.policy.core
+    assert (core.comm_num_heads, core.comm_key_size) == (2, 5)
+    assert core.comm_qkv.out_features == 2 * (2 * 5 + core.comm_value_size)
+    assert module.get_initial_state()["beta_h"].shape == (1, 12)
+
+
+def test_a_model_config_from_before_the_network_settings_builds_the_default_networks():
+    config = SOCConfig().environment("SparseReacher-v0")
+    env = make_env("SparseReacher-v0")
+    older = {key: value for key, value in config.model_config.items() if key not in NETWORK_DEFAULTS}
+    module = RLModuleSpec(
+        module_class=SOCTorchRLModule,
+        observation_space=env.observation_space,
+        action_space=env.action_space,
+        model_config=older,
+    ).build()
+    assert module.policy.encoder.first.out_features == 64 and module.termination.hidden_size == 32
+    assert (module.policy.core.comm_num_heads, module.policy.core.comm_key_size) == (1, 16)
 
 
 def test_squashed_gaussian_log_prob_matches_change_of_variables():

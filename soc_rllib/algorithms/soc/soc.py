@@ -47,6 +47,7 @@ from ray.rllib.utils.metrics import (
 from ray.rllib.utils.numpy import convert_to_numpy
 from ray.rllib.utils.serialization import deserialize_type
 
+from soc_rllib.algorithms.network_settings import NETWORK_DEFAULTS, shared_model_config
 from soc_rllib.algorithms.presets import library_default, preset
 from soc_rllib.algorithms.soc.sequence_replay import SEQUENCE_LENGTHS, SequenceEpisodeReplayBuffer
 from soc_rllib.algorithms.validation import (
@@ -55,6 +56,7 @@ from soc_rllib.algorithms.validation import (
     check_int,
     check_learning_rate,
     check_mechanisms,
+    check_network_settings,
     check_number,
     check_positive_ints,
     fail,
@@ -120,6 +122,10 @@ class SOCConfig(AlgorithmConfig):
         self.mechanism_hidden_size = 6
         self.value_size = 32
         self.critic_hidden_size = 32
+        self.encoder_hidden_size = NETWORK_DEFAULTS["encoder_hidden_size"]
+        self.termination_hidden_size = NETWORK_DEFAULTS["termination_hidden_size"]
+        self.comm_num_heads = NETWORK_DEFAULTS["comm_num_heads"]
+        self.comm_key_size = NETWORK_DEFAULTS["comm_key_size"]
         self.sharing: tuple[str, ...] = ()
         # Losses. Settings in presets.DEPARTURES differ from the thesis; the reasons are measured there.
         self.gamma = library_default("gamma")
@@ -128,6 +134,7 @@ class SOCConfig(AlgorithmConfig):
         self.critic_lr = None
         self.termination_lr = None
         self.alpha_lr = None
+        self.adam_epsilon = NETWORK_DEFAULTS["adam_epsilon"]
         self.alpha = 1e-3
         # A fixed alpha (thesis). A learned one ("auto") rose without bound on DoorKey-6x6 once the policy
         # was near-deterministic, until the soft values' entropy outweighed the goal (study section 3).
@@ -184,11 +191,16 @@ class SOCConfig(AlgorithmConfig):
         mechanism_hidden_size: int = NotProvided,
         value_size: int = NotProvided,
         critic_hidden_size: int = NotProvided,
+        encoder_hidden_size: int = NotProvided,
+        termination_hidden_size: int = NotProvided,
+        comm_num_heads: int = NotProvided,
+        comm_key_size: int = NotProvided,
         sharing: tuple[str, ...] | list[str] = NotProvided,
         actor_lr: float | None = NotProvided,
         critic_lr: float | None = NotProvided,
         termination_lr: float | None = NotProvided,
         alpha_lr: float | None = NotProvided,
+        adam_epsilon: float = NotProvided,
         alpha: float = NotProvided,
         target_entropy: float | str | None = NotProvided,
         tau: float = NotProvided,
@@ -219,11 +231,17 @@ class SOCConfig(AlgorithmConfig):
             mechanism_hidden_size: LSTM size of each mechanism (thesis "hidden size").
             value_size: size of each mechanism's share of the factored state W^V x.
             critic_hidden_size: LSTM size of each of the four critics.
+            encoder_hidden_size: width of the intra-option policy's MLP encoder of
+                vector observations (images go through a CNN of fixed channels).
+            termination_hidden_size: LSTM size of the termination network beta.
+            comm_num_heads: attention heads of the mechanisms' communication (eq. 3.22).
+            comm_key_size: key and query size of each communication head.
             sharing: ablations of thesis Fig. 5-9, any of "JointP" (one W^P row for
                 all options), "SepV" (a W^V per option), "SepComm" (communication
                 weights per option).
             actor_lr, critic_lr, termination_lr, alpha_lr: per-component learning
                 rates; None takes ``lr``.
+            adam_epsilon: epsilon of every component's Adam optimiser.
             alpha: entropy temperature of the intra-option policies (the initial
                 value when it is learned).
             target_entropy: None keeps ``alpha`` fixed (thesis); a number (nats) or
@@ -268,10 +286,15 @@ class SOCConfig(AlgorithmConfig):
             "mechanism_hidden_size": mechanism_hidden_size,
             "value_size": value_size,
             "critic_hidden_size": critic_hidden_size,
+            "encoder_hidden_size": encoder_hidden_size,
+            "termination_hidden_size": termination_hidden_size,
+            "comm_num_heads": comm_num_heads,
+            "comm_key_size": comm_key_size,
             "actor_lr": actor_lr,
             "critic_lr": critic_lr,
             "termination_lr": termination_lr,
             "alpha_lr": alpha_lr,
+            "adam_epsilon": adam_epsilon,
             "alpha": alpha,
             "target_entropy": target_entropy,
             "tau": tau,
@@ -310,10 +333,16 @@ class SOCConfig(AlgorithmConfig):
 
     def _validate_soc(self) -> None:
         check_positive_ints(
-            self, "num_options", "critic_hidden_size", "sequence_length", "train_batch_size_per_learner"
+            self,
+            "num_options",
+            "critic_hidden_size",
+            "termination_hidden_size",
+            "sequence_length",
+            "train_batch_size_per_learner",
         )
         check_int(self, "num_steps_sampled_before_learning_starts", low=0)
         check_mechanisms(self)
+        check_network_settings(self)
         unknown = [mode for mode in self.sharing if mode not in SHARING_MODES]
         if unknown:
             fail(self, f"unknown sharing mode {unknown[0]!r}; allowed: {', '.join(SHARING_MODES)}")
@@ -382,6 +411,8 @@ class SOCConfig(AlgorithmConfig):
             "mechanism_hidden_size": self.mechanism_hidden_size,
             "value_size": self.value_size,
             "critic_hidden_size": self.critic_hidden_size,
+            "termination_hidden_size": self.termination_hidden_size,
+            **shared_model_config(self),
             "sharing": tuple(self.sharing),
             "option_selection": self.option_selection,
             "option_epsilon": self.option_epsilon,

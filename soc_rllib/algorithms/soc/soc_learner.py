@@ -184,7 +184,7 @@ class SOCTorchLearner(TorchLearner):
             self.register_optimizer(
                 module_id=module_id,
                 optimizer_name=component,
-                optimizer=torch.optim.Adam(params, eps=1e-7, foreach=True),
+                optimizer=torch.optim.Adam(params, eps=config.adam_epsilon, foreach=True),
                 params=params,
                 lr_or_lr_schedule=config.component_lr(component),
             )

@@ -26,6 +26,7 @@ from ray.rllib.core.rl_module.apis import InferenceOnlyAPI, TargetNetworkAPI
 from ray.rllib.core.rl_module.torch import TorchRLModule
 from ray.rllib.utils.annotations import override
 
+from soc_rllib.algorithms.network_settings import model_setting
 from soc_rllib.algorithms.soc.sequence_replay import OPTIONS
 from soc_rllib.models.critics import RecurrentCriticEnsemble
 from soc_rllib.models.option_networks import OptionPolicy, TerminationNetwork
@@ -98,10 +99,16 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
             top_k=cfg["top_k"],
             mechanism_hidden_size=cfg["mechanism_hidden_size"],
             value_size=cfg["value_size"],
+            encoder_hidden_size=model_setting(cfg, "encoder_hidden_size"),
+            comm_num_heads=model_setting(cfg, "comm_num_heads"),
+            comm_key_size=model_setting(cfg, "comm_key_size"),
             sharing=tuple(cfg.get("sharing", ())),
         )
         self.termination = TerminationNetwork(
-            self.policy.termination_input_size, self.num_options, bias_init=cfg.get("termination_bias_init")
+            self.policy.termination_input_size,
+            self.num_options,
+            hidden_size=model_setting(cfg, "termination_hidden_size"),
+            bias_init=cfg.get("termination_bias_init"),
         )
         self.target_entropy = resolve_target_entropy(cfg.get("target_entropy"), self.action_space)
         if self.learns_alpha:
