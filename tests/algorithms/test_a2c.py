@@ -223,6 +223,24 @@ def test_core_sizes_follow_the_mechanism_settings():
     assert rim.core.selector == "standard" and rim.core.top_k == 2
 
 
+def test_a2c_rim_shares_socs_network_settings_and_takes_other_values():
+    default = build_module(REACHER, core="rim")  # vector observations: the MLP encoder
+    assert default.encoder.first.out_features == 64
+    assert (default.core.comm_num_heads, default.core.comm_key_size) == (1, 16), "SOC's communication"
+    module = build_module(REACHER, core="rim", encoder_hidden_size=24, comm_num_heads=2, comm_key_size=5)
+    assert module.encoder.first.out_features == module.core.input_size == 24
+    assert (module.core.comm_num_heads, module.core.comm_key_size) == (2, 5)
+    assert module.core.comm_qkv.out_features == 2 * (2 * 5 + module.core.comm_value_size)
+    assert build_module(REACHER, core="lstm", encoder_hidden_size=24).core.input_size == 24
+
+
+def test_adam_epsilon_reaches_the_optimiser():
+    assert A2CConfig().adam_epsilon == 1e-7, "SOC's"
+    learner = A2CConfig().environment(MINIGRID).training(adam_epsilon=1e-5).build_learner(env=make_env(MINIGRID))
+    ((_, optimiser),) = learner.get_optimizers_for_module(DEFAULT_MODULE_ID)
+    assert optimiser.param_groups[0]["eps"] == 1e-5
+
+
 # ---------------------------------------------------------------- config (no Ray needed)
 
 
@@ -239,6 +257,10 @@ def test_core_sizes_follow_the_mechanism_settings():
         ({"vf_loss_coeff": -1.0}, "vf_loss_coeff must be >= 0"),
         ({"entropy_coeff": -0.1}, "entropy_coeff must be >= 0"),
         ({"grad_clip": 0.0}, "grad_clip must be > 0, or None"),
+        ({"encoder_hidden_size": 0}, "A2CConfig: encoder_hidden_size must be an integer >= 1, got 0"),
+        ({"core": "rim", "comm_num_heads": 1.0}, "comm_num_heads must be an integer >= 1, got 1.0"),
+        ({"comm_key_size": None}, "comm_key_size must be an integer >= 1, got None"),
+        ({"adam_epsilon": -1e-8}, "adam_epsilon must be > 0, got -1e-08"),
     ],
 )
 def test_validate_rejects_impossible_settings(training, message):

@@ -32,12 +32,14 @@ from ray.rllib.utils.metrics import (
 from soc_rllib.algorithms.a2c.a2c_learner import A2CTorchLearner
 from soc_rllib.algorithms.a2c.a2c_rl_module import CORES, A2CTorchRLModule
 from soc_rllib.algorithms.a2c.rollout_batch import A2CRolloutBatcher
+from soc_rllib.algorithms.network_settings import NETWORK_DEFAULTS, shared_model_config
 from soc_rllib.algorithms.presets import preset
 from soc_rllib.algorithms.validation import (
     check_discount_and_clipping,
     check_env,
     check_learning_rate,
     check_mechanisms,
+    check_network_settings,
     check_number,
     fail,
 )
@@ -66,6 +68,10 @@ class A2CConfig(AlgorithmConfig):
         self.top_k = 3
         self.mechanism_hidden_size = 6
         self.value_size = 32
+        # SOC's encoder width and communication attention: the baselines differ from SOC in the core alone.
+        self.encoder_hidden_size = NETWORK_DEFAULTS["encoder_hidden_size"]
+        self.comm_num_heads = NETWORK_DEFAULTS["comm_num_heads"]
+        self.comm_key_size = NETWORK_DEFAULTS["comm_key_size"]
         # Losses: the usual A2C weights; gamma and lr as the thesis's MiniGrid tables.
         self.gamma = 0.95
         self.lr = 5e-4
@@ -74,6 +80,7 @@ class A2CConfig(AlgorithmConfig):
         self.entropy_coeff = 0.01
         self.grad_clip = 0.5
         self.grad_clip_by = "global_norm"
+        self.adam_epsilon = NETWORK_DEFAULTS["adam_epsilon"]
         # One rollout of the thesis's batch size per update.
         self.train_batch_size_per_learner = 100
         self.rollout_fragment_length = "auto"
@@ -93,6 +100,10 @@ class A2CConfig(AlgorithmConfig):
         top_k: int = NotProvided,
         mechanism_hidden_size: int = NotProvided,
         value_size: int = NotProvided,
+        encoder_hidden_size: int = NotProvided,
+        comm_num_heads: int = NotProvided,
+        comm_key_size: int = NotProvided,
+        adam_epsilon: float = NotProvided,
         lambda_: float = NotProvided,
         vf_loss_coeff: float = NotProvided,
         entropy_coeff: float = NotProvided,
@@ -107,6 +118,11 @@ class A2CConfig(AlgorithmConfig):
             top_k: mechanisms active per step (k_A <= K).
             mechanism_hidden_size: LSTM size of each mechanism (thesis "hidden size").
             value_size: size of the input value each mechanism reads.
+            encoder_hidden_size: width of the MLP encoder of vector observations
+                (images go through a CNN of fixed channels).
+            comm_num_heads: attention heads of the RIM core's communication.
+            comm_key_size: key and query size of each communication head.
+            adam_epsilon: epsilon of the Adam optimiser.
             lambda_: GAE's lambda; 1.0 gives the n-step advantage of classic A2C.
             vf_loss_coeff: weight of the value loss.
             entropy_coeff: weight of the entropy bonus.
@@ -118,6 +134,10 @@ class A2CConfig(AlgorithmConfig):
             "top_k": top_k,
             "mechanism_hidden_size": mechanism_hidden_size,
             "value_size": value_size,
+            "encoder_hidden_size": encoder_hidden_size,
+            "comm_num_heads": comm_num_heads,
+            "comm_key_size": comm_key_size,
+            "adam_epsilon": adam_epsilon,
             "lambda_": lambda_,
             "vf_loss_coeff": vf_loss_coeff,
             "entropy_coeff": entropy_coeff,
@@ -137,6 +157,7 @@ class A2CConfig(AlgorithmConfig):
         if self.core not in CORES:
             fail(self, f"core must be one of {', '.join(CORES)} (A2C or A2C-RIM), got {self.core!r}")
         check_mechanisms(self)
+        check_network_settings(self)
         check_discount_and_clipping(self)
         check_learning_rate(self, "lr")
         check_number(self, "lambda_", low=0, high=1)
@@ -156,6 +177,7 @@ class A2CConfig(AlgorithmConfig):
             "top_k": self.top_k,
             "mechanism_hidden_size": self.mechanism_hidden_size,
             "value_size": self.value_size,
+            **shared_model_config(self),
         }
 
     @override(AlgorithmConfig)

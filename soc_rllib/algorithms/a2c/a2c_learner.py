@@ -3,8 +3,8 @@
 One forward pass gives the policy and the values of every step plus the
 bootstrap value after each row's last step; the advantages are computed from
 those (detached) values, so no second value pass is needed. RLlib's default
-Adam optimiser and its gradient clipping (``grad_clip``, ``grad_clip_by``)
-apply unchanged.
+optimiser, Adam, takes SOC's epsilon (``adam_epsilon``); its gradient clipping
+(``grad_clip``, ``grad_clip_by``) applies unchanged.
 """
 
 from __future__ import annotations
@@ -32,6 +32,17 @@ class A2CTorchLearner(TorchLearner):
     def build(self) -> None:
         use_learner_threads(self.config)
         super().build()
+
+    @override(TorchLearner)
+    def configure_optimizers_for_module(self, module_id: str, config=None) -> None:
+        # RLlib's default optimiser with the configured epsilon instead of PyTorch's 1e-8.
+        params = self.get_parameters(self._module[module_id])
+        self.register_optimizer(
+            module_id=module_id,
+            optimizer=torch.optim.Adam(params, eps=config.adam_epsilon),
+            params=params,
+            lr_or_lr_schedule=config.lr,
+        )
 
     @override(TorchLearner)
     def compute_loss_for_module(

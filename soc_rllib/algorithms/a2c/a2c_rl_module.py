@@ -29,11 +29,11 @@ from ray.rllib.core.rl_module.torch import TorchRLModule
 from ray.rllib.utils.annotations import override
 from torch import nn
 
+from soc_rllib.algorithms.network_settings import model_setting
 from soc_rllib.models.encoders import make_encoder
 from soc_rllib.models.rim import RIMCell
 
 CORES = ("lstm", "rim")
-ENCODER_HIDDEN = 64
 # Actions live in [-1, 1]: a standard deviation above e only saturates the clip.
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 1.0
 
@@ -55,7 +55,7 @@ class A2CTorchRLModule(TorchRLModule):
         else:
             raise ValueError(f"A2C supports Discrete or 1-D Box actions, got {self.action_space}")
 
-        self.encoder = make_encoder(self.observation_space, ENCODER_HIDDEN)
+        self.encoder = make_encoder(self.observation_space, model_setting(cfg, "encoder_hidden_size"))
         features = self.encoder.output_size
         if cfg["core"] == "rim":
             self.core = RIMCell(
@@ -65,6 +65,8 @@ class A2CTorchRLModule(TorchRLModule):
                 top_k=cfg["top_k"],
                 selector="standard",
                 value_size=cfg["value_size"],
+                comm_num_heads=model_setting(cfg, "comm_num_heads"),
+                comm_key_size=model_setting(cfg, "comm_key_size"),
             )
             core_size = self.core.output_size
         else:
