@@ -18,12 +18,6 @@ from torch import nn
 from soc_rllib.models.encoders import make_encoder
 from soc_rllib.models.rim import GroupLinear, GroupLSTMCell, RIMCell
 
-ENCODER_HIDDEN = 64
-TERMINATION_HIDDEN = 32
-# Eq. 3.22 is one softmax attention; with 6-unit mechanisms a small key suffices.
-COMM_NUM_HEADS = 1
-COMM_KEY_SIZE = 16
-
 
 class OptionPolicy(nn.Module):
     """pi(a | s, omega): encoder -> recurrent core -> per-option head.
@@ -42,12 +36,15 @@ class OptionPolicy(nn.Module):
         top_k: int,
         mechanism_hidden_size: int,
         value_size: int,
+        encoder_hidden_size: int,
+        comm_num_heads: int,
+        comm_key_size: int,
         sharing: tuple[str, ...] = (),
     ) -> None:
         super().__init__()
         self.num_options = num_options
         self.state_abstraction = state_abstraction
-        self.encoder = make_encoder(observation_space, ENCODER_HIDDEN, members=1)
+        self.encoder = make_encoder(observation_space, encoder_hidden_size, members=1)
         features = self.encoder.output_size
         if state_abstraction:
             self.core = RIMCell(
@@ -61,8 +58,8 @@ class OptionPolicy(nn.Module):
                 joint_p="JointP" in sharing,
                 sep_v="SepV" in sharing,
                 sep_comm="SepComm" in sharing,
-                comm_num_heads=COMM_NUM_HEADS,
-                comm_key_size=COMM_KEY_SIZE,
+                comm_num_heads=comm_num_heads,
+                comm_key_size=comm_key_size,
             )
             core_output = self.core.output_size
         else:
@@ -112,22 +109,11 @@ class OptionPolicy(nn.Module):
         if self.state_abstraction:
             core_out, (h, c), _ = self.core.forward_sequence(features, (h, c), options)
         else:
-            core_out, (h, c) = self._unroll_lstm(features, h, c)
+            hidden, (h, c) = self.core.unroll(features.unsqueeze(0), (h, c))
+            core_out = hidden[0]
         per_option = self.heads.forward_shared(core_out)  # [N, T, O, head]
         index = options.long()[..., None, None].expand(*options.shape, 1, per_option.shape[-1])
         return per_option.gather(-2, index).squeeze(-2), {"h": h, "c": c}
-
-    def _unroll_lstm(
-        self, features: torch.Tensor, h: torch.Tensor, c: torch.Tensor
-    ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
-        n, t, _ = features.shape
-        gates = self.core.input_gates(features.reshape(1, n * t, -1)).view(1, n, t, -1).unbind(dim=2)
-        h, c = h.transpose(0, 1), c.transpose(0, 1)  # [1, N, H]
-        outputs = []
-        for gates_t in gates:
-            h, c = self.core.step(gates_t, h, c)
-            outputs.append(h[0])
-        return torch.stack(outputs, dim=1), (h.transpose(0, 1), c.transpose(0, 1))
 
 
 class TerminationNetwork(nn.Module):
@@ -139,9 +125,7 @@ class TerminationNetwork(nn.Module):
     lives in the module state with the others. Output ``[N, T, O]``.
     """
 
-    def __init__(
-        self, input_size: int, num_options: int, hidden_size: int = TERMINATION_HIDDEN, bias_init: float | None = None
-    ) -> None:
+    def __init__(self, input_size: int, num_options: int, hidden_size: int, bias_init: float | None = None) -> None:
         super().__init__()
         self.hidden_size = hidden_size
         self.lstm = GroupLSTMCell(1, input_size, hidden_size)
@@ -158,12 +142,6 @@ class TerminationNetwork(nn.Module):
         self, inputs: torch.Tensor, state: dict[str, torch.Tensor]
     ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """``inputs [N, T, F]`` from ``state`` (``[N, 1, H]`` each) -> beta ``[N, T, O]`` and the final state."""
-        n, t, _ = inputs.shape
-        gates = self.lstm.input_gates(inputs.reshape(1, n * t, -1)).view(1, n, t, -1).unbind(dim=2)
-        h, c = state["h"].transpose(0, 1), state["c"].transpose(0, 1)  # [1, N, H]
-        hidden = []
-        for gates_t in gates:
-            h, c = self.lstm.step(gates_t, h, c)
-            hidden.append(h[0])
-        logits = self.heads.forward_shared(torch.stack(hidden, dim=1))  # [N, T, O, 1]
-        return torch.sigmoid(logits).squeeze(-1), {"h": h.transpose(0, 1), "c": c.transpose(0, 1)}
+        hidden, (h, c) = self.lstm.unroll(inputs.unsqueeze(0), (state["h"], state["c"]))
+        logits = self.heads.forward_shared(hidden[0])  # [N, T, O, 1]
+        return torch.sigmoid(logits).squeeze(-1), {"h": h, "c": c}
