@@ -21,7 +21,7 @@ import numpy as np
 import torch
 from ray.rllib.core.columns import Columns
 
-from soc_rllib.algorithms.soc.soc_rl_module import BETA, BETA_FIRED, OPTION, OPTION_SWITCHED
+from soc_rllib.algorithms.soc.columns import BETA, BETA_FIRED, OPTION, OPTION_SWITCHED
 
 SUBTASKS = ("before_key", "key_held", "door_open")
 """DoorKey's sub-tasks: looking for the key, holding it (door still closed), the door open."""

@@ -62,22 +62,25 @@ from ray.tune.result import TIME_TOTAL_S, TIMESTEPS_TOTAL
 
 from soc_rllib.algorithms.a2c.a2c import A2CConfig
 from soc_rllib.algorithms.a2c.a2c_learner import MEAN_ADVANTAGE_KEY, MEAN_VALUE_KEY
-from soc_rllib.algorithms.soc.option_counts import option_metric_names
-from soc_rllib.algorithms.soc.soc import NUM_TRANSITIONS_TRAINED_LIFETIME, OPTION_STATS, SOCConfig
-from soc_rllib.algorithms.soc.soc_learner import (
+from soc_rllib.algorithms.soc.columns import (
     ALPHA,
-    ALPHA_COMPONENT,
     ALPHA_LOSS,
-    COMPONENTS,
     INTER_Q_LOSS,
     INTRA_Q_LOSS,
     MEAN_BETA,
     MEAN_INTER_Q,
     MEAN_INTRA_Q,
+    NUM_TRANSITIONS_TRAINED_LIFETIME,
+    OPTION_MEAN_DURATION,
+    OPTION_STATS,
+    OPTION_TERMINATION_RATE,
     POLICY_ENTROPY,
     POLICY_LOSS,
     TERMINATION_LOSS,
 )
+from soc_rllib.algorithms.soc.option_counts import option_metric_names
+from soc_rllib.algorithms.soc.soc import SOCConfig
+from soc_rllib.algorithms.soc.soc_learner import ALPHA_COMPONENT, COMPONENTS
 
 # Counters and evaluation (the last value at the report).
 ENV_STEPS = "env_steps"
@@ -114,9 +117,9 @@ ITERATION_S = "timers/iteration_s"
 EVALUATION_S = "timers/evaluation_s"
 """Seconds of this report's ``algo.evaluate()`` (the last one, not a mean)."""
 LEARNER_PREFIX = "learner/"
-OPTIONS_PREFIX = "options/"
-MEAN_OPTION_DURATION = f"{OPTIONS_PREFIX}mean_duration_steps"
-TERMINATION_RATE = f"{OPTIONS_PREFIX}termination_rate"
+OPTIONS_PREFIX = f"{OPTION_STATS}/"
+MEAN_OPTION_DURATION = f"{OPTIONS_PREFIX}{OPTION_MEAN_DURATION}"
+TERMINATION_RATE = f"{OPTIONS_PREFIX}{OPTION_TERMINATION_RATE}"
 
 BEST_METRIC = EVAL_RETURN
 BEST_MODE = "max"

@@ -14,8 +14,8 @@ from ray.rllib.core.rl_module.rl_module import RLModule
 
 from soc_rllib import OC, SOC, OCConfig, SOCConfig
 from soc_rllib.algorithms.presets import DEPARTURES, PRESETS, THESIS_SUFFIX
+from soc_rllib.algorithms.soc.columns import BETA_FIRED, OPTION, OPTION_SWITCHED
 from soc_rllib.algorithms.soc.sequence_replay import SequenceEpisodeReplayBuffer
-from soc_rllib.algorithms.soc.soc_rl_module import BETA_FIRED, OPTION, OPTION_SWITCHED
 
 # ---------------------------------------------------------------- validation (no Ray needed)
 

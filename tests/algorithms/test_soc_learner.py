@@ -10,8 +10,8 @@ from ray.rllib.core.columns import Columns
 from test_soc_module import MINIGRID, batched_initial_state, build_module
 
 from soc_rllib import OCConfig, SOCConfig
-from soc_rllib.algorithms.soc.sequence_replay import LOSS_MASK, OPTIONS, SEQUENCE_LENGTHS
-from soc_rllib.algorithms.soc.soc_learner import ALPHA_LOSS, POLICY_LOSS, option_value, soc_loss_terms
+from soc_rllib.algorithms.soc.columns import ALPHA_LOSS, LOSS_MASK, OPTIONS, POLICY_LOSS, SEQUENCE_LENGTHS
+from soc_rllib.algorithms.soc.soc_learner import option_value, soc_loss_terms
 from soc_rllib.envs import make_env
 
 N, T = 4, 6

@@ -11,8 +11,9 @@ from ray.rllib.env.single_agent_episode import SingleAgentEpisode
 
 from soc_rllib import OCConfig, SOCConfig
 from soc_rllib.algorithms.network_settings import NETWORK_DEFAULTS
-from soc_rllib.algorithms.soc.sequence_replay import LOSS_MASK, OPTIONS, SEQUENCE_LENGTHS, SequenceEpisodeReplayBuffer
-from soc_rllib.algorithms.soc.soc_rl_module import BETA_FIRED, OPTION, OPTION_SWITCHED, SOCTorchRLModule
+from soc_rllib.algorithms.soc.columns import BETA_FIRED, LOSS_MASK, OPTION, OPTION_SWITCHED, OPTIONS, SEQUENCE_LENGTHS
+from soc_rllib.algorithms.soc.sequence_replay import SequenceEpisodeReplayBuffer
+from soc_rllib.algorithms.soc.soc_rl_module import SOCTorchRLModule
 from soc_rllib.envs import make_env
 
 MINIGRID = "MiniGrid-Empty-5x5-v0"

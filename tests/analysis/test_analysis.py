@@ -12,7 +12,7 @@ from fast_config import fast_config
 from ray.rllib.core.columns import Columns
 
 from soc_rllib import OCConfig, SOCConfig
-from soc_rllib.algorithms.soc.soc_rl_module import OPTION
+from soc_rllib.algorithms.soc.columns import OPTION
 from soc_rllib.analysis import (
     CORRELATION_FIGURE,
     JSON_FILE,

@@ -24,7 +24,7 @@ from ray.rllib.utils.metrics import (
 )
 
 from soc_rllib import A2CConfig, OCConfig, PPOLSTMConfig, SACRecurrentConfig
-from soc_rllib.algorithms.soc.soc import NUM_TRANSITIONS_TRAINED_LIFETIME, OPTION_STATS
+from soc_rllib.algorithms.soc.columns import NUM_TRANSITIONS_TRAINED_LIFETIME, OPTION_STATS
 from soc_rllib.experiments import result_keys as keys
 
 # What RLlib's Learner logs besides the algorithm's metrics: counters and sync bookkeeping, not reported.

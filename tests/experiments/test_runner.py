@@ -18,7 +18,7 @@ import pytest
 from ray.rllib.core.learner.learner import ENTROPY_KEY, POLICY_LOSS_KEY, VF_LOSS_KEY
 from tensorboardX.proto import event_pb2
 
-from soc_rllib.algorithms.soc.soc_learner import INTER_Q_LOSS, INTRA_Q_LOSS, POLICY_LOSS, TERMINATION_LOSS
+from soc_rllib.algorithms.soc.columns import INTER_Q_LOSS, INTRA_Q_LOSS, POLICY_LOSS, TERMINATION_LOSS
 from soc_rllib.experiments import SpecError, build_report, load_spec, run_experiment
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.report import TRIALS_FILE, load_experiment

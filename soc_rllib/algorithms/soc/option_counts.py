@@ -14,13 +14,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from soc_rllib.algorithms.soc.columns import OPTION_MEAN_DURATION, OPTION_TERMINATION_RATE
+
 
 def option_metric_names(num_options: int) -> tuple[str, ...]:
     """The keys of :meth:`OptionCounts.metrics`, in the order they are logged."""
     per_option = [
         name for option in range(num_options) for name in (f"usage_option_{option}", f"mean_duration_option_{option}")
     ]
-    return (*per_option, "mean_duration_steps", "termination_rate")
+    return (*per_option, OPTION_MEAN_DURATION, OPTION_TERMINATION_RATE)
 
 
 @dataclass(frozen=True)

@@ -27,10 +27,7 @@ from ray.rllib.core.columns import Columns
 from ray.rllib.env.single_agent_episode import SingleAgentEpisode
 from ray.rllib.utils.replay_buffers.episode_replay_buffer import EpisodeReplayBuffer
 
-OPTIONS = "options"
-LOSS_MASK = "loss_mask"
-SEQUENCE_LENGTHS = "sequence_lengths"
-OPTION = "option"  # the per-step model output that holds the option in use
+from soc_rllib.algorithms.soc.columns import LOSS_MASK, OPTION, OPTIONS, SEQUENCE_LENGTHS
 
 StateDict = Mapping[str, np.ndarray]
 

@@ -49,8 +49,14 @@ from ray.rllib.utils.serialization import deserialize_type
 
 from soc_rllib.algorithms.network_settings import NETWORK_DEFAULTS, shared_model_config
 from soc_rllib.algorithms.presets import library_default, preset
+from soc_rllib.algorithms.soc.columns import (
+    NUM_TRANSITIONS_TRAINED_LIFETIME,
+    OPTION_STATS,
+    REPLAY_RATIO,
+    SEQUENCE_LENGTHS,
+)
 from soc_rllib.algorithms.soc.option_counts import OptionCounts
-from soc_rllib.algorithms.soc.sequence_replay import SEQUENCE_LENGTHS, SequenceEpisodeReplayBuffer
+from soc_rllib.algorithms.soc.sequence_replay import SequenceEpisodeReplayBuffer
 from soc_rllib.algorithms.validation import (
     check_discount_and_clipping,
     check_env,
@@ -69,10 +75,6 @@ SHARING_MODES = ("JointP", "SepV", "SepComm")
 OPTION_SELECTIONS = ("epsilon_greedy", "boltzmann")
 OPTION_VALUES = ("max", "policy")
 
-# Keys of the result dict (under ``LEARNER_RESULTS`` / the top level).
-NUM_TRANSITIONS_TRAINED_LIFETIME = "num_transitions_trained_lifetime"
-REPLAY_RATIO = "replay_ratio"
-OPTION_STATS = "options"
 # Keys of SOC's part of its checkpoint state (beside RLlib's components).
 REPLAY_BUFFER_STATE = "replay_buffer"
 COUNTERS_STATE = "soc_counters"

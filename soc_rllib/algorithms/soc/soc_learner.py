@@ -17,22 +17,28 @@ from ray.rllib.core.rl_module.apis import TargetNetworkAPI
 from ray.rllib.utils.annotations import override
 
 from soc_rllib.algorithms.soc import losses
-from soc_rllib.algorithms.soc.sequence_replay import LOSS_MASK, OPTIONS, SEQUENCE_LENGTHS
-from soc_rllib.algorithms.soc.soc_rl_module import BETA_NEXT, CRITIC_HIDDEN, POLICY_OUT, TARGET_CRITIC_HIDDEN
+from soc_rllib.algorithms.soc.columns import (
+    ALPHA,
+    ALPHA_LOSS,
+    BETA_NEXT,
+    CRITIC_HIDDEN,
+    INTER_Q_LOSS,
+    INTRA_Q_LOSS,
+    LOSS_MASK,
+    LOSS_NAMES,
+    MEAN_BETA,
+    MEAN_INTER_Q,
+    MEAN_INTRA_Q,
+    OPTIONS,
+    POLICY_ENTROPY,
+    POLICY_LOSS,
+    POLICY_OUT,
+    SEQUENCE_LENGTHS,
+    TARGET_CRITIC_HIDDEN,
+    TERMINATION_LOSS,
+)
 from soc_rllib.algorithms.threads import use_learner_threads
 
-INTER_Q_LOSS = "inter_q_loss"
-INTRA_Q_LOSS = "intra_q_loss"
-POLICY_LOSS = "policy_loss"
-TERMINATION_LOSS = "termination_loss"
-ALPHA_LOSS = "alpha_loss"
-LOSS_NAMES = (INTER_Q_LOSS, INTRA_Q_LOSS, POLICY_LOSS, TERMINATION_LOSS, ALPHA_LOSS)
-MEAN_INTER_Q = "mean_inter_q"
-MEAN_INTRA_Q = "mean_intra_q"
-POLICY_ENTROPY = "policy_entropy"
-MEAN_BETA = "mean_beta"
-ALPHA = "alpha"
-"""The entropy temperature, mean over options (learned or fixed)."""
 COMPONENTS = ("critic", "actor", "termination")
 ALPHA_COMPONENT = "alpha"
 """Optimizer names: one per component; ``alpha`` only when the temperature is learned."""

@@ -28,21 +28,19 @@ from ray.rllib.utils.annotations import override
 
 from soc_rllib.algorithms.network_settings import model_setting
 from soc_rllib.algorithms.soc import losses
-from soc_rllib.algorithms.soc.sequence_replay import OPTIONS
+from soc_rllib.algorithms.soc.columns import (
+    BETA,
+    BETA_FIRED,
+    BETA_NEXT,
+    CRITIC_HIDDEN,
+    OPTION,
+    OPTION_SWITCHED,
+    OPTIONS,
+    POLICY_OUT,
+    TARGET_CRITIC_HIDDEN,
+)
 from soc_rllib.models.critics import RecurrentCriticEnsemble
 from soc_rllib.models.option_networks import OptionPolicy, TerminationNetwork
-
-# Extra model outputs stored with every sampled step.
-OPTION = "option"
-OPTION_SWITCHED = "option_switched"
-BETA_FIRED = "beta_fired"
-BETA = "beta"
-
-# Keys of the training forward pass.
-CRITIC_HIDDEN = "critic_hidden"
-TARGET_CRITIC_HIDDEN = "target_critic_hidden"
-POLICY_OUT = "policy_out"
-BETA_NEXT = "beta_next"
 
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
 NO_OPTION = -1

@@ -1,0 +1,54 @@
+"""Names of the SOC family's columns and metrics, in one place.
+
+The RLModule writes the per-step columns, the replay keeps them and cuts
+sequence batches, the Learner reads them and reports its metrics, and the
+analysis and the experiment runner read both: all import the names from here.
+"""
+
+# Per-step outputs of the RLModule, kept with every sampled step.
+OPTION = "option"
+"""The option in use at the step (also the module state's key of the option carried to the next step)."""
+OPTION_SWITCHED = "option_switched"
+"""A new option was picked at the step: the previous one ended, or the episode started."""
+BETA_FIRED = "beta_fired"
+"""The previous option's termination fired at the step (an episode's first step never fires)."""
+BETA = "beta"
+"""beta of the previous option at the step (1 where the episode starts)."""
+
+# Columns of a replayed sequence batch.
+OPTIONS = "options"
+"""The option in use at each step of a sequence, ``[N, T]``."""
+LOSS_MASK = "loss_mask"
+"""True at the steps of a sequence that the losses train on (not burn-in, not padding)."""
+SEQUENCE_LENGTHS = "sequence_lengths"
+"""Steps of each sequence before its padding."""
+
+# Outputs of the RLModule's training forward pass, read by the Learner.
+CRITIC_HIDDEN = "critic_hidden"
+TARGET_CRITIC_HIDDEN = "target_critic_hidden"
+POLICY_OUT = "policy_out"
+BETA_NEXT = "beta_next"
+
+# The Learner's metrics.
+INTER_Q_LOSS = "inter_q_loss"
+INTRA_Q_LOSS = "intra_q_loss"
+POLICY_LOSS = "policy_loss"
+TERMINATION_LOSS = "termination_loss"
+ALPHA_LOSS = "alpha_loss"
+LOSS_NAMES = (INTER_Q_LOSS, INTRA_Q_LOSS, POLICY_LOSS, TERMINATION_LOSS, ALPHA_LOSS)
+MEAN_INTER_Q = "mean_inter_q"
+MEAN_INTRA_Q = "mean_intra_q"
+POLICY_ENTROPY = "policy_entropy"
+MEAN_BETA = "mean_beta"
+ALPHA = "alpha"
+"""The entropy temperature, mean over options (learned or fixed)."""
+
+# Keys of the Algorithm's results.
+NUM_TRANSITIONS_TRAINED_LIFETIME = "num_transitions_trained_lifetime"
+REPLAY_RATIO = "replay_ratio"
+OPTION_STATS = "options"
+"""The option usage, duration and termination statistics of the training episodes, under these names:"""
+OPTION_MEAN_DURATION = "mean_duration_steps"
+"""Steps per option call, over every option."""
+OPTION_TERMINATION_RATE = "termination_rate"
+"""Beta firings per step."""
