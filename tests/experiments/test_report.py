@@ -206,6 +206,16 @@ def test_build_report_csv(experiment: Path):
     assert (oc["std"], oc["n"], oc["n_planned"], oc["bold"]) == ("", "1", "3", "false")
 
 
+EXPECTED = Path(__file__).parent / "expected_report"
+
+
+@pytest.mark.parametrize("name", ["report.md", "report.csv", TRIALS_FILE])
+def test_build_report_reproduces_the_expected_files(experiment: Path, name: str):
+    # Written by the report before it was split into modules: any change to a table shows up here.
+    build_report(experiment)
+    assert (experiment / name).read_text(encoding="utf-8") == (EXPECTED / name).read_text(encoding="utf-8")
+
+
 def test_build_report_figures(experiment: Path, tmp_path: Path):
     out = tmp_path / "out"
     report = build_report(experiment, out_dir=out)
