@@ -2,7 +2,7 @@
 
 Each function returns a ``matplotlib.figure.Figure`` with an Agg canvas (no
 pyplot, no display, and the process's matplotlib backend is left alone); option
-``o`` has the same colour, :func:`option_color`, in every figure.
+``o`` has the same colour, :func:`categorical_color`, in every figure.
 """
 
 from __future__ import annotations
@@ -26,19 +26,26 @@ SUBTASK_SHADES = ("#ffffff", "#fff2b3", "#d9f2d9")  # before key, key held, door
 MAX_ANNOTATED_CALLS = 14
 
 
-def option_color(option: int):
-    cmap = matplotlib.colormaps["tab10" if option < 10 else "tab20"]
-    return cmap(option % cmap.N)
+def categorical_color(index: int):
+    """Colour ``index`` of 20 distinct ones: tab10's, then tab20's light shades of them (repeating after 20).
+
+    An item keeps its colour however many are drawn: an option in every option
+    figure, an algorithm in every report figure.
+    """
+    if index % 20 < 10:
+        return matplotlib.colormaps["tab10"](index % 10)
+    return matplotlib.colormaps["tab20"](2 * (index % 10) + 1)
 
 
-def _figure(**kwargs) -> Figure:
-    fig = Figure(constrained_layout=True, **kwargs)
+def agg_figure(**kwargs) -> Figure:
+    """A ``Figure`` (constrained layout unless ``layout`` says otherwise) drawn by an Agg canvas of its own."""
+    fig = Figure(**{"layout": "constrained", **kwargs})
     FigureCanvasAgg(fig)
     return fig
 
 
 def option_handles(num_options: int) -> list[Patch]:
-    return [Patch(color=option_color(o), label=f"option {o}") for o in range(num_options)]
+    return [Patch(color=categorical_color(o), label=f"option {o}") for o in range(num_options)]
 
 
 # ---------------------------------------------------------------- option trajectory
@@ -54,12 +61,12 @@ def _draw_path(ax, rollout: Rollout, index: int, segments: list[dict[str, Any]],
     stop = (cells[1:] + 0.5 + offsets[:, None]) * TILE_SIZE
     moved = (cells[1:] != cells[:-1]).any(axis=1)
     lines = np.stack([start, stop], axis=1)[moved]
-    colors = [option_color(int(o)) for o in options[moved]]
+    colors = [categorical_color(int(o)) for o in options[moved]]
     ax.add_collection(LineCollection(lines, colors=colors, linewidths=3, alpha=0.9, zorder=3))
     annotate = len(segments) <= MAX_ANNOTATED_CALLS
     for segment in segments:
         x, y = (cells[segment["start"]] + 0.5 + offsets[segment["start"]]) * TILE_SIZE
-        ax.plot(x, y, "o", color=option_color(segment["option"]), markeredgecolor="white", markersize=8, zorder=4)
+        ax.plot(x, y, "o", color=categorical_color(segment["option"]), markeredgecolor="white", markersize=8, zorder=4)
         if annotate:
             ax.annotate(
                 str(segment["start"]),
@@ -70,7 +77,7 @@ def _draw_path(ax, rollout: Rollout, index: int, segments: list[dict[str, Any]],
                 color="white",
                 fontweight="bold",
                 zorder=5,
-                bbox={"boxstyle": "round,pad=0.1", "fc": option_color(segment["option"]), "alpha": 0.8, "lw": 0},
+                bbox={"boxstyle": "round,pad=0.1", "fc": categorical_color(segment["option"]), "alpha": 0.8, "lw": 0},
             )
     end_x, end_y = (cells[-1] + 0.5) * TILE_SIZE
     ax.plot(end_x, end_y, "X", color="black", markeredgecolor="white", markersize=11, zorder=4)
@@ -89,7 +96,7 @@ def _draw_timeline(ax, rollout: Rollout, index: int, segments: list[dict[str, An
         ax.broken_barh(
             [(segment["start"] - 0.5, segment["length"])],
             (segment["option"] - 0.4, 0.8),
-            facecolors=option_color(segment["option"]),
+            facecolors=categorical_color(segment["option"]),
             edgecolors="black",
             linewidth=0.5,
             zorder=2,
@@ -114,7 +121,7 @@ def trajectory_figure(
     frames = rollout.frames if rollout.agent_pos is not None else []
     shown = min(rollout.num_episodes, max_episodes)
     rows = 2 if frames else 1
-    fig = _figure(figsize=(4.6 * shown, 6.4 if frames else 2.8))
+    fig = agg_figure(figsize=(4.6 * shown, 6.4 if frames else 2.8))
     grid = fig.add_gridspec(rows, shown, height_ratios=[4, 1.4] if frames else [1])
     for index in range(shown):
         title = (
@@ -169,7 +176,7 @@ def mechanism_selection_figure(scores: np.ndarray, active: np.ndarray) -> Figure
     scores, active = np.asarray(scores, dtype=float), np.asarray(active, dtype=bool)
     num_options, num_mechanisms = scores.shape
     top_k = int(active.sum(axis=1).max())
-    fig = _figure(figsize=(1.3 * num_mechanisms + 3.2, 0.8 * num_options + 2.2))
+    fig = agg_figure(figsize=(1.3 * num_mechanisms + 3.2, 0.8 * num_options + 2.2))
     ax = fig.add_subplot()
     image = ax.imshow(scores, cmap="viridis", vmin=0.0, vmax=max(float(scores.max()), 1e-9), aspect="auto")
     for o in range(num_options):
@@ -192,7 +199,7 @@ def mechanism_selection_figure(scores: np.ndarray, active: np.ndarray) -> Figure
     ax.set_xticks(range(num_mechanisms), [f"M{k}" for k in range(num_mechanisms)])
     ax.set_yticks(range(num_options), [f"option {o}" for o in range(num_options)])
     for o, label in enumerate(ax.get_yticklabels()):
-        label.set_color(option_color(o))
+        label.set_color(categorical_color(o))
         label.set_fontweight("bold")
     ax.set_xlabel("independent mechanism")
     ax.set_ylabel("option")
@@ -227,7 +234,7 @@ def correlation_figure(matrix: list[list[float | None]], measure: str) -> Figure
     """The options' correlation matrix, the measure written under the title."""
     values = np.array([[np.nan if v is None else v for v in row] for row in matrix], dtype=float)
     num_options = len(values)
-    fig = _figure(figsize=(1.1 * num_options + 3.4, 1.0 * num_options + 2.4))
+    fig = agg_figure(figsize=(1.1 * num_options + 3.4, 1.0 * num_options + 2.4))
     ax = fig.add_subplot()
     image = ax.imshow(values, cmap="coolwarm", vmin=-1.0, vmax=1.0)
     for i in range(num_options):
@@ -239,7 +246,7 @@ def correlation_figure(matrix: list[list[float | None]], measure: str) -> Figure
     ax.set_yticks(range(num_options), labels)
     for axis_labels in (ax.get_xticklabels(), ax.get_yticklabels()):
         for o, label in enumerate(axis_labels):
-            label.set_color(option_color(o))
+            label.set_color(categorical_color(o))
             label.set_fontweight("bold")
     ax.set_xlabel("option")
     ax.set_ylabel("option")
@@ -253,9 +260,9 @@ def correlation_figure(matrix: list[list[float | None]], measure: str) -> Figure
 
 def statistics_figure(stats: dict[str, Any], num_options: int) -> Figure:
     """Usage, duration distribution, termination rate and (DoorKey) sub-tasks per option."""
-    fig = _figure(figsize=(11, 7.5))
+    fig = agg_figure(figsize=(11, 7.5))
     axes = fig.subplots(2, 2)
-    colors = [option_color(o) for o in range(num_options)]
+    colors = [categorical_color(o) for o in range(num_options)]
     labels = [f"option {o}" for o in range(num_options)]
     per_option = stats["per_option"]
 
