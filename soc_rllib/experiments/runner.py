@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import shutil
 import tempfile
 import time
@@ -34,7 +33,7 @@ from soc_rllib.experiments.spec import (
     load_spec,
     trial_key_of,
 )
-from soc_rllib.experiments.storage import display, exists, is_uri, join, read_text, resolve, write_text
+from soc_rllib.experiments.storage import display, exists, is_uri, join, read_text, resolve, safe_label, write_text
 
 RUNNER_STATE_FILE = "runner_state.json"
 TUNER_STATE_FILE = "tuner.pkl"
@@ -235,7 +234,7 @@ def _distribution(dist: dict[str, Any]):
 
 def _trial_dirname(trial) -> str:
     config = trial.config
-    slug = re.sub(r"[^A-Za-z0-9.=-]+", "_", f"{config['algorithm']}_{config['environment']}_seed{config['seed']}")
+    slug = safe_label(f"{config['algorithm']}_{config['environment']}_seed{config['seed']}")
     return f"{slug[:80]}_{trial.trial_id}"
 
 

@@ -16,6 +16,7 @@ next to the trials.
 from __future__ import annotations
 
 import contextlib
+import re
 import tempfile
 from collections.abc import Iterable, Iterator
 from pathlib import Path, PurePosixPath
@@ -40,6 +41,12 @@ def join(location: str, *parts: str) -> str:
         return str(Path(location, *parts))
     url = urlsplit(location)
     return urlunsplit(url._replace(path=str(PurePosixPath(url.path or "/", *parts))))
+
+
+def safe_label(label: str) -> str:
+    """A file-name-safe form of a label (trial directories, figures): runs of other characters than
+    ``A-Za-z0-9._-`` become ``_``."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", label).strip("_") or "unnamed"
 
 
 def display(location: str) -> str:
