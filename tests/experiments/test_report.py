@@ -7,6 +7,8 @@ import json
 import math
 from pathlib import Path
 
+import matplotlib
+import matplotlib.pyplot
 import pytest
 
 from soc_rllib.experiments import result_keys as keys
@@ -17,9 +19,9 @@ from soc_rllib.experiments.report import (
     build_report,
     format_table,
     load_experiment,
-    safe_label,
 )
 from soc_rllib.experiments.spec import trial_key
+from soc_rllib.experiments.storage import safe_label
 
 BUDGET = 2000
 ENV_A = "MovingBandits-v0 num_goals=2"
@@ -235,6 +237,16 @@ def test_build_report_figures(experiment: Path, tmp_path: Path):
         if path.suffix == ".png":
             assert path.read_bytes()[:8] == PNG_MAGIC and path.stat().st_size > 10_000
     assert not (experiment / "report.md").exists()
+
+
+def test_build_report_leaves_the_matplotlib_backend_alone(experiment: Path, monkeypatch):
+    # A notebook's inline backend must survive a report built in it.
+    def refuse(backend, *args, **kwargs):
+        raise AssertionError(f"the report switched matplotlib's backend to {backend!r}")
+
+    monkeypatch.setattr(matplotlib, "use", refuse)
+    monkeypatch.setattr(matplotlib.pyplot, "switch_backend", refuse)
+    build_report(experiment)
 
 
 def test_missing_algorithm_renders_dashes_and_no_auc_figure(tmp_path: Path):
