@@ -154,12 +154,8 @@ def option_correlation(distributions: np.ndarray, discrete: bool) -> dict[str, A
     option's distribution is constant.
     """
     num_options, n, d = distributions.shape
-    flat = distributions.reshape(num_options, n * d)
-    centred = flat - flat.mean(axis=1, keepdims=True)
-    norms = np.sqrt((centred**2).sum(axis=1))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        matrix = (centred @ centred.T) / np.outer(norms, norms)
-    matrix = np.clip(matrix, -1.0, 1.0)
+    with np.errstate(invalid="ignore", divide="ignore"):  # a constant option divides 0 by 0: NaN
+        matrix = np.atleast_2d(np.corrcoef(distributions.reshape(num_options, n * d)))
     diagonal = np.isfinite(np.diag(matrix))
     matrix[np.diag_indices(num_options)] = np.where(diagonal, 1.0, np.nan)
     template = CORRELATION_MEASURE_DISCRETE if discrete else CORRELATION_MEASURE_CONTINUOUS

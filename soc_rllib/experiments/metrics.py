@@ -1,6 +1,6 @@
 """Metrics of an experiment: final performance V, learning-curve AUC, Welch bolding.
 
-Every function here is pure numpy/scipy; nothing reads files (``report.py`` does).
+Every function here is pure numpy/scipy; nothing reads files (``report.loading`` does).
 
 Units and definitions
 ---------------------
@@ -113,7 +113,7 @@ def curve_integral(env_steps: Sequence[float], returns: Sequence[float], budget_
     knots = np.concatenate(([0.0], inside, [budget]))
     # np.interp holds the end values outside [steps[0], steps[-1]]: exactly our curve.
     curve = np.interp(knots, steps, values)
-    return float(np.sum(np.diff(knots) * (curve[1:] + curve[:-1]) / 2.0))
+    return float(np.trapezoid(curve, knots))
 
 
 def auc_raw(env_steps: Sequence[float], returns: Sequence[float], budget_env_steps: float) -> float:
