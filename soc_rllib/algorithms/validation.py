@@ -1,4 +1,9 @@
-"""Checks shared by the configs of SOC, OC and A2C: one wording for one mistake."""
+"""Checks shared by the configs of SOC, OC, SAC, A2C and PPO: one wording for one mistake.
+
+Every refusal goes through RLlib's ``AlgorithmConfig._value_error``: a
+``ValueError``, or only a logged warning after
+``config.experimental(_validate_config=False)``, as for RLlib's own checks.
+"""
 
 from __future__ import annotations
 
@@ -6,16 +11,19 @@ import math
 import numbers
 
 import numpy as np
+from ray.rllib.algorithms.algorithm_config import NotProvided
 
 from soc_rllib.envs import check_env_name
 
 
-class ConfigError(ValueError):
-    """A setting that cannot work, named with what to change."""
-
-
 def fail(config, message: str) -> None:
-    raise ConfigError(f"{type(config).__name__}: {message}")
+    """Refuses a setting, naming the config class and what to change."""
+    config._value_error(f"{type(config).__name__}: {message}")
+
+
+def is_integer(value) -> bool:
+    """A Python or numpy integer; a bool is not one here (``True`` is no count)."""
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
 
 
 def check_positive_ints(config, *names: str) -> None:
@@ -23,11 +31,35 @@ def check_positive_ints(config, *names: str) -> None:
         check_int(config, name, low=1)
 
 
-def check_int(config, name: str, *, low: int) -> None:
-    """``name`` is an integer >= ``low`` (a bool is not an integer here)."""
+def check_int(
+    config,
+    name: str,
+    *,
+    low: int,
+    high: str | None = None,
+    high_open: bool = False,
+    unit: str | None = None,
+    value=NotProvided,
+) -> None:
+    """``name`` is an integer >= ``low``; with ``high``, the setting bounding it, also <= it (< with ``high_open``).
+
+    ``value`` stands for a setting that is no attribute (a key of a dict setting).
+    The wording is ``NAME must be an integer >= LOW`` or ``... in [LOW, HIGH=VALUE]``
+    (``)`` when open), ``(UNIT)`` after it when given.
+    """
+    if value is NotProvided:
+        value = getattr(config, name)
+    bound = None if high is None else getattr(config, high)
+    if is_integer(value) and value >= low and (bound is None or (value < bound if high_open else value <= bound)):
+        return
+    allowed = f">= {low}" if high is None else f"in [{low}, {high}={bound}{')' if high_open else ']'}"
+    fail(config, f"{name} must be an integer {allowed}{f' ({unit})' if unit else ''}, got {value!r}")
+
+
+def check_bool(config, name: str) -> None:
     value = getattr(config, name)
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        fail(config, f"{name} must be an integer >= {low}, got {value!r}")
+    if not isinstance(value, bool):
+        fail(config, f"{name} must be True or False, got {value!r}")
 
 
 def check_number(
@@ -82,9 +114,7 @@ def check_discount_and_clipping(config) -> None:
 def check_mechanisms(config) -> None:
     """The RIM sizes: positive, and top_k within the number of mechanisms."""
     check_positive_ints(config, "num_mechanisms", "mechanism_hidden_size", "value_size")
-    top_k = config.top_k
-    if isinstance(top_k, bool) or not isinstance(top_k, (int, np.integer)) or not 1 <= top_k <= config.num_mechanisms:
-        fail(config, f"top_k must be an integer in [1, num_mechanisms={config.num_mechanisms}], got {top_k!r}")
+    check_int(config, "top_k", low=1, high="num_mechanisms")
 
 
 def check_env(config) -> None:
@@ -93,4 +123,7 @@ def check_env(config) -> None:
         from ray.tune.registry import ENV_CREATOR, _global_registry
 
         if not _global_registry.contains(ENV_CREATOR, config.env):
-            check_env_name(config.env)
+            try:
+                check_env_name(config.env)
+            except ValueError as error:
+                fail(config, str(error))

@@ -8,9 +8,11 @@ and the uint8 images cast to float at the end of the connector pipelines.
 from __future__ import annotations
 
 from ray.rllib.algorithms.ppo import PPOConfig
+from ray.rllib.utils.annotations import override
 
 from soc_rllib.algorithms.connectors import FloatObservationsMixin
 from soc_rllib.algorithms.presets import preset
+from soc_rllib.algorithms.validation import check_discount_and_clipping, check_learning_rate
 
 # 7x7 MiniGrid view -> 1x1 after three 2x2 convolutions (stride 1).
 MINIGRID_CONV_FILTERS = [[16, [2, 2], 1], [32, [2, 2], 1], [64, [2, 2], 1]]
@@ -36,3 +38,10 @@ class PPOLSTMConfig(FloatObservationsMixin, PPOConfig):
         """The domain's env, learning rate and discount (the thesis tables' shared keys)."""
         settings = preset(name)
         return cls().environment(settings["env"]).training(lr=settings["lr"], gamma=settings["gamma"])
+
+    @override(PPOConfig)
+    def validate(self) -> None:
+        super().validate()
+        # RLlib's PPO takes any gamma and grad_clip; the other rows refuse a bad one with these words.
+        check_discount_and_clipping(self)
+        check_learning_rate(self, "lr")

@@ -50,6 +50,7 @@ from ray.rllib.utils.serialization import deserialize_type
 from soc_rllib.algorithms.presets import library_default, preset
 from soc_rllib.algorithms.soc.sequence_replay import SEQUENCE_LENGTHS, SequenceEpisodeReplayBuffer
 from soc_rllib.algorithms.validation import (
+    check_bool,
     check_discount_and_clipping,
     check_env,
     check_int,
@@ -341,27 +342,21 @@ class SOCConfig(AlgorithmConfig):
                 fail(self, f"target_entropy must be None, 'auto' or a finite number of nats, got {entropy!r}")
             if self.alpha <= 0:
                 fail(self, f"a learned alpha (target_entropy={entropy!r}) needs alpha > 0 to start from")
-        burn_in = self.burn_in_length
-        if (
-            isinstance(burn_in, bool)
-            or not isinstance(burn_in, (int, np.integer))
-            or not 0 <= burn_in < self.sequence_length
-        ):
-            fail(
-                self,
-                f"burn_in_length must be an integer in [0, sequence_length={self.sequence_length}), got {burn_in!r}",
-            )
-        capacity = self.replay_buffer_config.get("capacity")
-        if isinstance(capacity, bool) or not isinstance(capacity, (int, np.integer)) or capacity < 1:
-            fail(self, f"replay_buffer_config['capacity'] must be an integer >= 1 (env steps), got {capacity!r}")
+        check_int(self, "burn_in_length", low=0, high="sequence_length", high_open=True)
+        check_int(
+            self,
+            "replay_buffer_config['capacity']",
+            low=1,
+            unit="env steps",
+            value=self.replay_buffer_config.get("capacity"),
+        )
         if self.train_batch_size_per_learner < self.sequence_length:
             fail(
                 self,
                 f"train_batch_size_per_learner={self.train_batch_size_per_learner} must hold at least one "
                 f"sequence of sequence_length={self.sequence_length} steps",
             )
-        if not isinstance(self.store_buffer_in_checkpoints, bool):
-            fail(self, f"store_buffer_in_checkpoints must be True or False, got {self.store_buffer_in_checkpoints!r}")
+        check_bool(self, "store_buffer_in_checkpoints")
         if replay_buffer_class(self.replay_buffer_config) is None:
             fail(
                 self,
