@@ -44,6 +44,8 @@ RESOURCE_KEYS = ("num_env_runners", "num_envs_per_env_runner")
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 # Tried per space when a search is validated; beyond this, each key is checked alone.
 MAX_CORNERS = 256
+RLLIB_VALIDATION_ADVICE = "\nTo suppress all validation errors"
+"""How RLlib's ``_value_error`` starts its advice to switch validation off, which no experiment file can do."""
 
 
 class SpecError(ValueError):
@@ -362,7 +364,8 @@ def _validate_each(spec: ExperimentSpec) -> None:
                 where = f"algorithm {trial.algorithm!r} on environment {trial.environment!r}"
                 if sampled:
                     where += f" with search values {sampled}"
-                raise SpecError(f"{spec.source}: {where}: {error}") from error
+                refusal = str(error).partition(RLLIB_VALIDATION_ADVICE)[0]
+                raise SpecError(f"{spec.source}: {where}: {refusal}") from error
 
 
 def _search_corners(search: Search | None) -> list[dict[str, Any]]:
