@@ -151,45 +151,18 @@ def parse_spec(document: Any, *, source: str = "<spec>", smoke: bool = False) ->
         document = _apply_smoke(source, document)
     name = _check_name(source, "name", document["name"])
     budget = _positive_int(source, "budget_env_steps", document["budget_env_steps"])
-    evaluation = _mapping(source, "evaluation", document.get("evaluation", {}))
-    _check_keys(source, "evaluation", evaluation, ("interval_env_steps", "episodes", "explore"))
-    interval = _positive_int(
-        source, "evaluation.interval_env_steps", evaluation.get("interval_env_steps", max(1, budget // 10))
-    )
-    episodes = _positive_int(source, "evaluation.episodes", evaluation.get("episodes", 10))
-    explore = evaluation.get("explore", True)
-    if not isinstance(explore, bool):
-        raise SpecError(f"{source}: evaluation.explore: must be true (sample as in training) or false (greedy)")
+    interval, episodes, explore = _evaluation(source, document.get("evaluation", {}), budget)
     seeds = _seeds(source, document["seeds"])
     algorithms = _algorithms(source, document["algorithms"])
     environments = _environments(source, document["environments"])
-    common = _training(source, "training", document.get("training", {}), [entry["name"] for entry in algorithms])
-    grid = _grid(source, document.get("grid", {}), [entry["name"] for entry in algorithms])
-    search = _search(source, document.get("search"), [entry["name"] for entry in algorithms], budget)
-    resources = _mapping(source, "resources", document.get("resources", {}))
-    _check_keys(source, "resources", resources, (*RESOURCE_KEYS, "max_concurrent_trials"))
-    max_concurrent = resources.pop("max_concurrent_trials", None)
-    if max_concurrent is not None:
-        _positive_int(source, "resources.max_concurrent_trials", max_concurrent)
-    if "num_env_runners" in resources:
-        _non_negative_int(source, "resources.num_env_runners", resources["num_env_runners"])
-    if "num_envs_per_env_runner" in resources:
-        _positive_int(source, "resources.num_envs_per_env_runner", resources["num_envs_per_env_runner"])
-    checkpoint = _mapping(source, "checkpoint", document.get("checkpoint", {}))
-    _check_keys(source, "checkpoint", checkpoint, ("every_evaluations", "num_to_keep", "replay_buffer"))
-    replay_buffer = checkpoint.get("replay_buffer")
-    if replay_buffer is not None and not isinstance(replay_buffer, bool):
-        raise SpecError(
-            f"{source}: checkpoint.replay_buffer: must be true (checkpoints hold the off-policy algorithms' replay "
-            f"buffers) or false (networks and optimisers only), got {replay_buffer!r}"
-        )
-    report = _mapping(source, "report", document.get("report", {}))
-    _check_keys(source, "report", report, ("auc_versus",))
-    auc_versus = report.get("auc_versus")
-    if auc_versus is not None and not any(auc_versus in env["env_config"] for env in environments):
-        raise SpecError(f"{source}: report.auc_versus: {auc_versus!r} is not an env_config key of any environment")
+    algorithm_names = [entry["name"] for entry in algorithms]
+    common = _training(source, "training", document.get("training", {}), algorithm_names)
+    grid = _grid(source, document.get("grid", {}), algorithm_names)
+    search = _search(source, document.get("search"), algorithm_names, budget)
+    resources, max_concurrent = _resources(source, document.get("resources", {}))
+    checkpoint, replay_buffer = _checkpoint(source, document.get("checkpoint", {}))
+    auc_versus = _auc_versus(source, document.get("report", {}), environments)
 
-    trials = tuple(_expand(algorithms, environments, seeds, common, grid))
     spec = ExperimentSpec(
         name=name,
         source=source,
@@ -197,13 +170,13 @@ def parse_spec(document: Any, *, source: str = "<spec>", smoke: bool = False) ->
         eval_interval_env_steps=interval,
         eval_episodes=episodes,
         eval_explore=explore,
-        trials=trials,
+        trials=tuple(_expand(algorithms, environments, seeds, common, grid)),
         algorithm_labels=tuple(entry["label"] for entry in algorithms),
         environment_labels=tuple(entry["label"] for entry in environments),
         seeds=tuple(seeds),
         grid=grid,
         search=search,
-        resources=dict(resources),
+        resources=resources,
         max_concurrent_trials=max_concurrent,
         checkpoint_every_evaluations=_positive_int(
             source, "checkpoint.every_evaluations", checkpoint.get("every_evaluations", 1)
@@ -215,6 +188,57 @@ def parse_spec(document: Any, *, source: str = "<spec>", smoke: bool = False) ->
     )
     _validate_configs(spec)
     return spec
+
+
+def _evaluation(source: str, evaluation: Any, budget: int) -> tuple[int, int, bool]:
+    """(interval in env steps, episodes, explore) of the ``evaluation`` section."""
+    evaluation = _mapping(source, "evaluation", evaluation)
+    _check_keys(source, "evaluation", evaluation, ("interval_env_steps", "episodes", "explore"))
+    interval = _positive_int(
+        source, "evaluation.interval_env_steps", evaluation.get("interval_env_steps", max(1, budget // 10))
+    )
+    episodes = _positive_int(source, "evaluation.episodes", evaluation.get("episodes", 10))
+    explore = evaluation.get("explore", True)
+    if not isinstance(explore, bool):
+        raise SpecError(f"{source}: evaluation.explore: must be true (sample as in training) or false (greedy)")
+    return interval, episodes, explore
+
+
+def _resources(source: str, resources: Any) -> tuple[dict[str, int], int | None]:
+    """(the EnvRunner settings, max_concurrent_trials) of the ``resources`` section."""
+    resources = _mapping(source, "resources", resources)
+    _check_keys(source, "resources", resources, (*RESOURCE_KEYS, "max_concurrent_trials"))
+    max_concurrent = resources.pop("max_concurrent_trials", None)
+    if max_concurrent is not None:
+        _positive_int(source, "resources.max_concurrent_trials", max_concurrent)
+    if "num_env_runners" in resources:
+        _non_negative_int(source, "resources.num_env_runners", resources["num_env_runners"])
+    if "num_envs_per_env_runner" in resources:
+        _positive_int(source, "resources.num_envs_per_env_runner", resources["num_envs_per_env_runner"])
+    return resources, max_concurrent
+
+
+def _checkpoint(source: str, checkpoint: Any) -> tuple[dict[str, Any], bool | None]:
+    """(the ``checkpoint`` section, its ``replay_buffer`` flag); the counts are checked where the spec takes them."""
+    checkpoint = _mapping(source, "checkpoint", checkpoint)
+    _check_keys(source, "checkpoint", checkpoint, ("every_evaluations", "num_to_keep", "replay_buffer"))
+    replay_buffer = checkpoint.get("replay_buffer")
+    if replay_buffer is not None and not isinstance(replay_buffer, bool):
+        raise SpecError(
+            f"{source}: checkpoint.replay_buffer: must be true (checkpoints hold the off-policy algorithms' replay "
+            f"buffers) or false (networks and optimisers only), got {replay_buffer!r}"
+        )
+    return checkpoint, replay_buffer
+
+
+def _auc_versus(source: str, report: Any, environments: list[dict[str, Any]]) -> str | None:
+    """``report.auc_versus``: an env_config key of at least one environment, or None."""
+    report = _mapping(source, "report", report)
+    _check_keys(source, "report", report, ("auc_versus",))
+    auc_versus = report.get("auc_versus")
+    if auc_versus is not None and not any(auc_versus in env["env_config"] for env in environments):
+        raise SpecError(f"{source}: report.auc_versus: {auc_versus!r} is not an env_config key of any environment")
+    return auc_versus
 
 
 def build_algorithm_config(
