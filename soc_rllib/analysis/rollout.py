@@ -94,6 +94,23 @@ def _batch(value) -> torch.Tensor:
     return torch.as_tensor(np.asarray(value)).unsqueeze(0)
 
 
+STEP_KEYS = (
+    "episode",
+    OPTION,
+    OPTION_SWITCHED,
+    BETA_FIRED,
+    BETA,
+    "action",
+    "reward",
+    "obs",
+    "pos",
+    "subtask",
+    "policy_h",
+    "policy_c",
+)
+"""What ``run_episodes`` records per step before stacking it into a ``Rollout``."""
+
+
 @torch.no_grad()
 def run_episodes(
     module,
@@ -118,24 +135,8 @@ def run_episodes(
     torch.manual_seed(seed)
     minigrid = is_minigrid(env)
     act = module.forward_exploration if explore else module.forward_inference
-    steps: dict[str, list] = {
-        key: []
-        for key in (
-            "episode",
-            OPTION,
-            OPTION_SWITCHED,
-            BETA_FIRED,
-            BETA,
-            "action",
-            "reward",
-            "obs",
-            "pos",
-            "subtask",
-            "policy_h",
-            "policy_c",
-        )
-    }
-    rollout_extra = {"episode_return": [], "episode_terminated": [], "final_pos": [], "frames": []}
+    steps: dict[str, list] = {key: [] for key in STEP_KEYS}
+    per_episode = {"episode_return": [], "episode_terminated": [], "final_pos": [], "frames": []}
     grid_size = None
     for index in range(episodes):
         obs, _ = env.reset(seed=seed + index)
@@ -144,31 +145,47 @@ def run_episodes(
         if minigrid:
             grid_size = (env.unwrapped.width, env.unwrapped.height)
             if index < num_frames:
-                rollout_extra["frames"].append(render_frame(env))
-        total, done, terminated = 0.0, False, False
-        while not done:
-            steps["episode"].append(index)
-            steps["obs"].append(np.asarray(obs))
-            steps["policy_h"].append(state["policy_h"][0].numpy().copy())
-            steps["policy_c"].append(state["policy_c"][0].numpy().copy())
-            if minigrid:
-                steps["pos"].append(tuple(int(v) for v in env.unwrapped.agent_pos))
-            steps["subtask"].append(_subtask(env, door) if doorkey else NO_SUBTASK)
-            out = act({Columns.OBS: _batch(obs).unsqueeze(1), Columns.STATE_IN: state})
-            state = out[Columns.STATE_OUT]
-            for key in (OPTION, OPTION_SWITCHED, BETA_FIRED, BETA):
-                steps[key].append(out[key].reshape(-1)[0].item())
-            action = out[Columns.ACTIONS][0, 0].numpy()  # [N=1, T=1, ...]
-            steps["action"].append(action)
-            env_action = int(action) if isinstance(env.action_space, gym.spaces.Discrete) else action
-            obs, reward, terminated, truncated, _ = env.step(env_action)
-            steps["reward"].append(float(reward))
-            total += float(reward)
-            done = terminated or truncated
-        rollout_extra["episode_return"].append(total)
-        rollout_extra["episode_terminated"].append(bool(terminated))
+                per_episode["frames"].append(render_frame(env))
+        total, terminated = _play_episode(
+            act, env, obs, state, index, steps, minigrid=minigrid, doorkey=doorkey, door=door
+        )
+        per_episode["episode_return"].append(total)
+        per_episode["episode_terminated"].append(terminated)
         if minigrid:
-            rollout_extra["final_pos"].append(tuple(int(v) for v in env.unwrapped.agent_pos))
+            per_episode["final_pos"].append(tuple(int(v) for v in env.unwrapped.agent_pos))
+    return _stack(steps, per_episode, minigrid=minigrid, grid_size=grid_size)
+
+
+def _play_episode(
+    act, env: gym.Env, obs, state: dict, index: int, steps: dict[str, list], *, minigrid: bool, doorkey: bool, door
+) -> tuple[float, bool]:
+    """Acts until episode ``index`` ends, appending every step to ``steps``; returns (its return, terminated)."""
+    total, done, terminated = 0.0, False, False
+    while not done:
+        steps["episode"].append(index)
+        steps["obs"].append(np.asarray(obs))
+        steps["policy_h"].append(state["policy_h"][0].numpy().copy())
+        steps["policy_c"].append(state["policy_c"][0].numpy().copy())
+        if minigrid:
+            steps["pos"].append(tuple(int(v) for v in env.unwrapped.agent_pos))
+        steps["subtask"].append(_subtask(env, door) if doorkey else NO_SUBTASK)
+        out = act({Columns.OBS: _batch(obs).unsqueeze(1), Columns.STATE_IN: state})
+        state = out[Columns.STATE_OUT]
+        for key in (OPTION, OPTION_SWITCHED, BETA_FIRED, BETA):
+            steps[key].append(out[key].reshape(-1)[0].item())
+        action = out[Columns.ACTIONS][0, 0].numpy()  # [N=1, T=1, ...]
+        steps["action"].append(action)
+        env_action = int(action) if isinstance(env.action_space, gym.spaces.Discrete) else action
+        obs, reward, terminated, truncated, _ = env.step(env_action)
+        steps["reward"].append(float(reward))
+        total += float(reward)
+        done = terminated or truncated
+    return total, bool(terminated)
+
+
+def _stack(
+    steps: dict[str, list], per_episode: dict[str, list], *, minigrid: bool, grid_size: tuple[int, int] | None
+) -> Rollout:
     return Rollout(
         episode=np.asarray(steps["episode"], dtype=np.int64),
         option=np.asarray(steps[OPTION], dtype=np.int64),
@@ -182,7 +199,7 @@ def run_episodes(
         agent_pos=np.asarray(steps["pos"], dtype=np.int64) if minigrid else None,
         subtask=np.asarray(steps["subtask"], dtype=np.int64),
         grid_size=grid_size,
-        **rollout_extra,
+        **per_episode,
     )
 
 
