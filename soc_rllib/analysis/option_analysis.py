@@ -19,6 +19,10 @@ MECHANISM_FIGURE = "mechanism_selection.png"
 CORRELATION_FIGURE = "option_correlation.png"
 STATISTICS_FIGURE = "option_statistics.png"
 DPI = 120
+DURATION_DEFINITION = (
+    "steps of one option call: a call starts when an option is picked (episode start or beta fired, "
+    "also when the same option is re-selected) and ends at the next beta firing or the episode end"
+)
 
 
 def analyze(
@@ -45,56 +49,25 @@ def analyze(
         ValueError: an unknown env name, a checkpoint that is not SOC/OC, or an env
             whose spaces differ from the checkpoint's.
     """
-    from soc_rllib.envs import check_env_name, make_env
+    from soc_rllib.envs import check_env_name
 
     check_env_name(env)
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
     info = inspect_checkpoint(checkpoint)
-    environment = make_env(env, env_config)
-    try:
-        check_spaces(info, environment, env)
-        module = load_module(info)
-        rollout = run_episodes(
-            module,
-            environment,
-            episodes,
-            seed=seed,
-            explore=explore,
-            doorkey="DoorKey" in env,
-            num_frames=trajectory_episodes,
-        )
-    finally:
-        environment.close()
+    module, rollout = _roll_out(info, env, env_config, episodes, seed, explore, trajectory_episodes)
 
     num_options = module.num_options
     stats = option_statistics(rollout, num_options)
     segments = episode_segments(rollout, num_options)
     correlation = option_correlation(action_distributions(module, rollout), module.discrete)
-    selection = module.mechanism_selection()
-    mechanisms = None
-    if selection is not None:
-        scores, active = (t.detach().numpy() for t in selection)
-        mechanisms = {
-            "scores": scores.astype(float).tolist(),
-            "active": [np.flatnonzero(row).tolist() for row in active],
-            "top_k": int(info.model_config["top_k"]),
-            "num_mechanisms": int(scores.shape[1]),
-        }
+    mechanisms = _mechanism_selection(module, info)
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    written = {"trajectory": TRAJECTORY_FIGURE, "correlation": CORRELATION_FIGURE, "statistics": STATISTICS_FIGURE}
-    _save(figures.trajectory_figure(rollout, segments, num_options, env, trajectory_episodes), out / TRAJECTORY_FIGURE)
-    _save(figures.correlation_figure(correlation["matrix"], correlation["measure"]), out / CORRELATION_FIGURE)
-    _save(figures.statistics_figure(stats, num_options), out / STATISTICS_FIGURE)
-    if mechanisms is not None:
-        active_mask = np.zeros_like(scores, dtype=bool)
-        for option, row in enumerate(mechanisms["active"]):
-            active_mask[option, row] = True
-        _save(figures.mechanism_selection_figure(scores, active_mask), out / MECHANISM_FIGURE)
-        written["mechanism_selection"] = MECHANISM_FIGURE
-
+    written = _write_figures(
+        out, rollout, num_options, segments, stats, correlation, mechanisms, env, trajectory_episodes
+    )
     result = {
         "checkpoint": str(info.path),
         "module_checkpoint": str(info.module_path),
@@ -106,10 +79,7 @@ def analyze(
         "seed": seed,
         "explore": explore,
         "num_options": num_options,
-        "duration_definition": (
-            "steps of one option call: a call starts when an option is picked (episode start or beta fired, "
-            "also when the same option is re-selected) and ends at the next beta firing or the episode end"
-        ),
+        "duration_definition": DURATION_DEFINITION,
         "statistics": stats,
         "mechanism_selection": mechanisms,
         "option_correlation": correlation,
@@ -119,6 +89,65 @@ def analyze(
     (out / JSON_FILE).write_text(json.dumps(result, indent=1))
     result["json"] = str(out / JSON_FILE)
     return result
+
+
+def _roll_out(info, env: str, env_config, episodes: int, seed: int, explore: bool, num_frames: int):
+    """(the checkpoint's module, its rollout) on a fresh ``env``, closed afterwards."""
+    from soc_rllib.envs import make_env
+
+    environment = make_env(env, env_config)
+    try:
+        check_spaces(info, environment, env)
+        module = load_module(info)
+        rollout = run_episodes(
+            module,
+            environment,
+            episodes,
+            seed=seed,
+            explore=explore,
+            doorkey="DoorKey" in env,
+            num_frames=num_frames,
+        )
+    finally:
+        environment.close()
+    return module, rollout
+
+
+def _write_figures(
+    out: Path, rollout, num_options: int, segments, stats, correlation, mechanisms, env: str, trajectory_episodes: int
+) -> dict[str, str]:
+    """Saves every figure into ``out``; returns {name: file name} of those written (no heatmap for OC)."""
+    written = {"trajectory": TRAJECTORY_FIGURE, "correlation": CORRELATION_FIGURE, "statistics": STATISTICS_FIGURE}
+    _save(figures.trajectory_figure(rollout, segments, num_options, env, trajectory_episodes), out / TRAJECTORY_FIGURE)
+    _save(figures.correlation_figure(correlation["matrix"], correlation["measure"]), out / CORRELATION_FIGURE)
+    _save(figures.statistics_figure(stats, num_options), out / STATISTICS_FIGURE)
+    if mechanisms is not None:
+        scores = np.asarray(mechanisms["scores"])
+        _save(figures.mechanism_selection_figure(scores, _active_mask(mechanisms)), out / MECHANISM_FIGURE)
+        written["mechanism_selection"] = MECHANISM_FIGURE
+    return written
+
+
+def _mechanism_selection(module, info) -> dict[str, Any] | None:
+    """SOC's softmax(W^P) scores and top-k active mechanisms per option, as JSON; None for OC."""
+    selection = module.mechanism_selection()
+    if selection is None:
+        return None
+    scores, active = (t.detach().numpy() for t in selection)
+    return {
+        "scores": scores.astype(float).tolist(),
+        "active": [np.flatnonzero(row).tolist() for row in active],
+        "top_k": int(info.model_config["top_k"]),
+        "num_mechanisms": int(scores.shape[1]),
+    }
+
+
+def _active_mask(mechanisms: dict[str, Any]) -> np.ndarray:
+    """``[options, mechanisms]`` bool: True where the mechanism is active for the option."""
+    mask = np.zeros((len(mechanisms["active"]), mechanisms["num_mechanisms"]), dtype=bool)
+    for option, active in enumerate(mechanisms["active"]):
+        mask[option, active] = True
+    return mask
 
 
 def _save(fig, path: Path) -> None:
