@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from soc_rllib.algorithms.soc.columns import BETA, BETA_FIRED, OPTION, OPTION_SWITCHED
 from soc_rllib.analysis import figures
 from soc_rllib.analysis.checkpoint import check_spaces, inspect_checkpoint, load_module
 from soc_rllib.analysis.rollout import action_distributions, run_episodes
@@ -162,10 +163,10 @@ def _episode_detail(rollout, index: int, segments: list[dict[str, Any]]) -> dict
         "terminated": rollout.episode_terminated[index],
         "segments": segments,
         "steps": {
-            "option": rollout.option[steps].tolist(),
-            "option_switched": rollout.option_switched[steps].tolist(),
-            "beta_fired": rollout.beta_fired[steps].tolist(),
-            "beta": [round(float(b), 4) for b in rollout.beta[steps]],
+            OPTION: rollout.option[steps].tolist(),
+            OPTION_SWITCHED: rollout.option_switched[steps].tolist(),
+            BETA_FIRED: rollout.beta_fired[steps].tolist(),
+            BETA: [round(float(b), 4) for b in rollout.beta[steps]],
         },
     }
     if rollout.agent_pos is not None:

@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 import torch
 
+from soc_rllib.algorithms import tensor_ops
 from soc_rllib.algorithms.soc import losses as L
 
 T = torch.tensor
@@ -28,15 +29,20 @@ def close(actual: torch.Tensor, expected, atol: float = 1e-6) -> bool:
 # --------------------------------------------------------------------------- #
 
 
-def test_losses_module_imports_only_torch():
-    source = Path(L.__file__).read_text()
+def imported_modules(module) -> set[str]:
     imported = set()
-    for node in ast.walk(ast.parse(source)):
+    for node in ast.walk(ast.parse(Path(module.__file__).read_text())):
         if isinstance(node, ast.Import):
-            imported |= {alias.name.split(".")[0] for alias in node.names}
+            imported |= {alias.name for alias in node.names}
         elif isinstance(node, ast.ImportFrom):
-            imported.add((node.module or "").split(".")[0])
-    assert imported <= {"__future__", "collections", "torch"}, imported
+            imported.add(node.module or "")
+    return imported
+
+
+def test_losses_module_imports_only_torch_and_its_tensor_helpers():
+    plain = {"__future__", "collections.abc", "dataclasses", "torch"}
+    assert imported_modules(L) <= plain | {tensor_ops.__name__}, imported_modules(L)
+    assert imported_modules(tensor_ops) <= plain, imported_modules(tensor_ops)
 
 
 # --------------------------------------------------------------------------- #
@@ -48,15 +54,15 @@ def test_masked_mean_excludes_padded_steps():
     x = T([1.0, 2.0, 3.0, 4.0])
     mask = T([True, True, False, True])
     # (1 + 2 + 4) / 3
-    assert close(L.masked_mean(x, mask), 7.0 / 3.0)
+    assert close(tensor_ops.masked_mean(x, mask), 7.0 / 3.0)
     # no mask: (1 + 2 + 3 + 4) / 4
-    assert close(L.masked_mean(x), 2.5)
+    assert close(tensor_ops.masked_mean(x), 2.5)
 
 
 def test_masked_mean_ignores_nan_in_padding_value_and_gradient():
     x = T([[1.0, float("nan")], [3.0, float("inf")]], requires_grad=True)
     mask = T([[True, False], [True, False]])
-    out = L.masked_mean(x, mask)
+    out = tensor_ops.masked_mean(x, mask)
     # (1 + 3) / 2
     assert close(out, 2.0)
     out.backward()
@@ -65,14 +71,14 @@ def test_masked_mean_ignores_nan_in_padding_value_and_gradient():
 
 
 def test_masked_mean_all_padded_is_zero_not_nan():
-    assert close(L.masked_mean(T([5.0, 6.0]), T([False, False])), 0.0)
+    assert close(tensor_ops.masked_mean(T([5.0, 6.0]), T([False, False])), 0.0)
 
 
 def test_masked_mean_rejects_float_mask_and_shape_mismatch():
     with pytest.raises(TypeError, match="boolean"):
-        L.masked_mean(T([1.0, 2.0]), T([1.0, 0.0]))
+        tensor_ops.masked_mean(T([1.0, 2.0]), T([1.0, 0.0]))
     with pytest.raises(ValueError, match="shape"):
-        L.masked_mean(T([1.0, 2.0]), T([[True, True]]))
+        tensor_ops.masked_mean(T([1.0, 2.0]), T([[True, True]]))
 
 
 # --------------------------------------------------------------------------- #

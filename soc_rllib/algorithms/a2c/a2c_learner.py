@@ -18,7 +18,7 @@ from ray.rllib.core.learner.torch.torch_learner import TorchLearner
 from ray.rllib.utils.annotations import override
 
 from soc_rllib.algorithms.a2c import losses
-from soc_rllib.algorithms.soc.losses import masked_mean
+from soc_rllib.algorithms.tensor_ops import masked_mean
 from soc_rllib.algorithms.threads import use_learner_threads
 
 MEAN_ADVANTAGE_KEY = "mean_advantage"

@@ -27,7 +27,7 @@ from typing import NamedTuple
 import torch
 from torch import Tensor
 
-from soc_rllib.algorithms.soc.losses import masked_mean
+from soc_rllib.algorithms.tensor_ops import masked_mean
 
 __all__ = ["A2CLoss", "a2c_loss", "advantages"]
 

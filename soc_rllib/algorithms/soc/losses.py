@@ -23,8 +23,8 @@ Conventions shared by every function:
   losses below it is treated as a constant (detached), as in SAC; the learned
   alpha has its own loss, :func:`alpha_loss`.
 
-Only ``torch`` is imported here: nothing of RLlib, so the module can be tested
-on its own.
+Only ``torch`` and its tensor helpers (``soc_rllib.algorithms.tensor_ops``) are
+imported here: nothing of RLlib, so the module can be tested on its own.
 """
 
 from __future__ import annotations
@@ -33,6 +33,8 @@ from collections.abc import Iterable, Sequence
 
 import torch
 from torch import Tensor
+
+from soc_rllib.algorithms.tensor_ops import check_same_shape, masked_mean
 
 __all__ = [
     "alpha_loss",
@@ -47,7 +49,6 @@ __all__ = [
     "intra_q_loss",
     "intra_q_target",
     "lambda_returns",
-    "masked_mean",
     "option_values",
     "policy_over_options_probs",
     "polyak_update",
@@ -62,16 +63,6 @@ __all__ = [
 # --------------------------------------------------------------------------- #
 
 
-def _check_same_shape(name_a: str, a: Tensor, name_b: str, b: Tensor) -> None:
-    # Broadcasting a [B, 1] against a [B] silently gives [B, B]; refuse it.
-    if a.shape != b.shape:
-        raise ValueError(
-            f"`{name_a}` has shape {tuple(a.shape)} but `{name_b}` has shape "
-            f"{tuple(b.shape)}; they must be equal (squeeze or gather the option/"
-            "action axis before calling)."
-        )
-
-
 def _as_constant(alpha: Tensor | float) -> Tensor | float:
     # A learned alpha is trained only by `alpha_loss`, never through the other losses.
     return alpha.detach() if isinstance(alpha, Tensor) else alpha
@@ -80,29 +71,6 @@ def _as_constant(alpha: Tensor | float) -> Tensor | float:
 def _not_terminated(terminated: Tensor, like: Tensor) -> Tensor:
     # 1 - terminated, as a float of `like`'s dtype (accepts bool or float flags).
     return 1.0 - terminated.to(like.dtype)
-
-
-def masked_mean(x: Tensor, mask: Tensor | None = None) -> Tensor:
-    """Mean of ``x`` over the valid steps: ``sum(x * mask) / max(sum(mask), 1)``.
-
-    Args:
-        x: per-step values, shape ``[*B]``.
-        mask: boolean, shape ``[*B]``; ``True`` = valid step, ``False`` = padding.
-            ``None`` means every step is valid (plain mean).
-
-    Returns:
-        A scalar tensor. Padded entries are replaced by 0 before summing, so a
-        NaN or inf in a padded step does not leak into the value or the gradient.
-        With no valid step at all the result is 0 (not NaN).
-    """
-    if mask is None:
-        return x.mean()
-    if mask.dtype != torch.bool:
-        raise TypeError(f"`mask` must be a boolean tensor (True = valid step), got {mask.dtype}.")
-    _check_same_shape("x", x, "mask", mask)
-    x_valid = torch.where(mask, x, torch.zeros_like(x))
-    n_valid = mask.sum().clamp(min=1)
-    return x_valid.sum() / n_valid
 
 
 def _twin_squared_error_loss(predictions: Sequence[Tensor], target: Tensor, mask: Tensor | None, name: str) -> Tensor:
@@ -117,7 +85,7 @@ def _twin_squared_error_loss(predictions: Sequence[Tensor], target: Tensor, mask
     shared_target = target.detach()
     loss = predictions[0].new_zeros(())
     for q_i in predictions:
-        _check_same_shape(name, q_i, "target", shared_target)
+        check_same_shape(name, q_i, "target", shared_target)
         loss = loss + masked_mean(0.5 * (q_i - shared_target) ** 2, mask)
     return loss
 
@@ -146,7 +114,7 @@ def option_values(q_psi: Tensor, option_probs: Tensor | None = None) -> Tensor:
     """
     if option_probs is None:
         return q_psi.max(dim=-1).values
-    _check_same_shape("option_probs", option_probs, "q_psi", q_psi)
+    check_same_shape("option_probs", option_probs, "q_psi", q_psi)
     return (option_probs * q_psi).sum(dim=-1)
 
 
@@ -247,7 +215,7 @@ def intra_q_target(
         ("q_psi_target_next_current_option", q_psi_target_next_current_option),
         ("v_psi_next", v_psi_next),
     ):
-        _check_same_shape(name, value, "reward", reward)
+        check_same_shape(name, value, "reward", reward)
     with torch.no_grad():
         u_next = (1.0 - beta_next) * q_psi_target_next_current_option + beta_next * v_psi_next
         y = reward + gamma * _not_terminated(terminated, reward) * u_next
@@ -291,8 +259,8 @@ def lambda_returns(
     if not 0.0 <= lam <= 1.0:
         raise ValueError(f"`lam` must be in [0, 1], got {lam}.")
     for name, value in (("terminated", terminated), ("u_next", u_next), ("soft_bonus_next", soft_bonus_next)):
-        _check_same_shape(name, value, "reward", reward)
-    _check_same_shape("valid", valid, "reward", reward)
+        check_same_shape(name, value, "reward", reward)
+    check_same_shape("valid", valid, "reward", reward)
     with torch.no_grad():
         continues = _not_terminated(terminated, reward)
         next_valid = torch.zeros_like(valid)
@@ -344,8 +312,8 @@ def inter_q_target_discrete(
     Returns:
         Shape ``[*B]``, detached.
     """
-    _check_same_shape("log_pi", log_pi, "pi_probs", pi_probs)
-    _check_same_shape("target_q_phi_min", target_q_phi_min, "pi_probs", pi_probs)
+    check_same_shape("log_pi", log_pi, "pi_probs", pi_probs)
+    check_same_shape("target_q_phi_min", target_q_phi_min, "pi_probs", pi_probs)
     alpha = _as_constant(alpha)
     with torch.no_grad():
         soft_q = target_q_phi_min - alpha * log_pi
@@ -369,7 +337,7 @@ def inter_q_target_continuous(
     Returns:
         Shape ``[*B]``, detached.
     """
-    _check_same_shape("target_q_phi_min_sampled", target_q_phi_min_sampled, "log_pi_sampled", log_pi_sampled)
+    check_same_shape("target_q_phi_min_sampled", target_q_phi_min_sampled, "log_pi_sampled", log_pi_sampled)
     alpha = _as_constant(alpha)
     with torch.no_grad():
         target = target_q_phi_min_sampled - alpha * log_pi_sampled
@@ -425,8 +393,8 @@ def intra_option_policy_loss_discrete(
     Returns:
         Scalar loss.
     """
-    _check_same_shape("log_pi", log_pi, "pi_probs", pi_probs)
-    _check_same_shape("q_phi_min", q_phi_min, "pi_probs", pi_probs)
+    check_same_shape("log_pi", log_pi, "pi_probs", pi_probs)
+    check_same_shape("q_phi_min", q_phi_min, "pi_probs", pi_probs)
     alpha = _as_constant(alpha)
     per_step = (pi_probs * (alpha * log_pi - q_phi_min.detach())).sum(dim=-1)
     return masked_mean(per_step, mask)
@@ -458,7 +426,7 @@ def intra_option_policy_loss_continuous(
     Returns:
         Scalar loss.
     """
-    _check_same_shape("q_phi_min_sampled", q_phi_min_sampled, "log_pi_sampled", log_pi_sampled)
+    check_same_shape("q_phi_min_sampled", q_phi_min_sampled, "log_pi_sampled", log_pi_sampled)
     alpha = _as_constant(alpha)
     per_step = alpha * log_pi_sampled - q_phi_min_sampled
     return masked_mean(per_step, mask)
@@ -504,9 +472,9 @@ def termination_loss(
     Returns:
         Scalar loss.
     """
-    _check_same_shape("q_psi_next_current_option", q_psi_next_current_option, "beta_next", beta_next)
-    _check_same_shape("v_psi_next", v_psi_next, "beta_next", beta_next)
-    _check_same_shape("terminated", terminated, "beta_next", beta_next)
+    check_same_shape("q_psi_next_current_option", q_psi_next_current_option, "beta_next", beta_next)
+    check_same_shape("v_psi_next", v_psi_next, "beta_next", beta_next)
+    check_same_shape("terminated", terminated, "beta_next", beta_next)
     advantage = (q_psi_next_current_option - v_psi_next).detach()
     if normalize:
         centred = advantage - masked_mean(advantage, mask)
@@ -572,7 +540,7 @@ def polyak_update(target_params: Iterable[Tensor], online_params: Iterable[Tenso
     with torch.no_grad():
         float_targets, float_onlines = [], []
         for target, online in zip(targets, onlines):
-            _check_same_shape("target parameter", target, "online parameter", online)
+            check_same_shape("target parameter", target, "online parameter", online)
             if target.is_floating_point():
                 float_targets.append(target)
                 float_onlines.append(online)
@@ -634,8 +602,8 @@ def call_and_return_option(
     Returns:
         omega_t, shape ``[*B]``.
     """
-    _check_same_shape("beta_fired", beta_fired, "prev_option", prev_option)
-    _check_same_shape("new_option", new_option, "prev_option", prev_option)
-    _check_same_shape("episode_start", episode_start, "prev_option", prev_option)
+    check_same_shape("beta_fired", beta_fired, "prev_option", prev_option)
+    check_same_shape("new_option", new_option, "prev_option", prev_option)
+    check_same_shape("episode_start", episode_start, "prev_option", prev_option)
     switch = beta_fired.to(torch.bool) | episode_start.to(torch.bool)
     return torch.where(switch, new_option, prev_option)

@@ -37,6 +37,7 @@ from soc_rllib.algorithms.soc.columns import (
     TARGET_CRITIC_HIDDEN,
     TERMINATION_LOSS,
 )
+from soc_rllib.algorithms.tensor_ops import masked_mean
 from soc_rllib.algorithms.threads import use_learner_threads
 
 COMPONENTS = ("critic", "actor", "termination")
@@ -232,10 +233,10 @@ class SOCTorchLearner(TorchLearner):
         metrics = {name: terms[name] for name in LOSS_NAMES if name in terms}
         metrics.update(
             {
-                MEAN_INTER_Q: losses.masked_mean(terms["q_psi_taken"][0].detach(), mask),
-                MEAN_INTRA_Q: losses.masked_mean(terms["q_phi_taken"][0].detach(), mask),
-                POLICY_ENTROPY: losses.masked_mean(terms["entropy"].detach(), mask),
-                MEAN_BETA: losses.masked_mean(terms["beta_next"].detach(), mask),
+                MEAN_INTER_Q: masked_mean(terms["q_psi_taken"][0].detach(), mask),
+                MEAN_INTRA_Q: masked_mean(terms["q_phi_taken"][0].detach(), mask),
+                POLICY_ENTROPY: masked_mean(terms["entropy"].detach(), mask),
+                MEAN_BETA: masked_mean(terms["beta_next"].detach(), mask),
                 ALPHA: terms["alpha_per_option"].mean(),
             }
         )
