@@ -3,8 +3,7 @@
 The networks here are tiny (mechanisms of 6 units, batches of a few hundred
 steps): a second intra-op thread buys nothing and, when the other core is busy
 (an EnvRunner, another trial), its spinning pool makes each op many times
-slower. Measured on the project's two-core machine under load: one LSTM step
-of batch 1 took 0.08 ms on one thread and 18 ms on two.
+slower (``benchmarks/results/design_choices.md``).
 """
 
 from __future__ import annotations

@@ -23,9 +23,9 @@ def max_pool_2x2(x: torch.Tensor) -> torch.Tensor:
     """2x2 max pooling (stride 2, floor), fast when no gradient is needed.
 
     Target critics and acting need no gradient; there the max of four strided
-    views is about 8x faster than ``max_pool2d``, which also computes the argmax
-    indices its backward needs (measured: 0.6 ms against 4.8 ms for 1344 MiniGrid
-    feature maps). With gradients, ``max_pool2d`` is the faster of the two.
+    views is several times faster than ``max_pool2d``, which also computes the
+    argmax indices its backward needs. With gradients, ``max_pool2d`` is the
+    faster of the two (timings: ``benchmarks/results/design_choices.md``).
     """
     if torch.is_grad_enabled() and x.requires_grad:
         return nn.functional.max_pool2d(x, 2)
@@ -38,14 +38,14 @@ def max_pool_2x2(x: torch.Tensor) -> torch.Tensor:
 class MiniGridCNN(nn.Module):
     """conv 2x2 -> ReLU -> max-pool 2x2 -> conv 2x2 -> ReLU -> conv 2x2 -> ReLU, flattened.
 
-    Two exact rewrites make it cheaper than the plain layer stack (measured on one
-    thread, 1344 MiniGrid images, forward+backward: 6.6 ms against 10.4 ms):
+    Two exact rewrites make it cheaper than the plain layer stack
+    (``benchmarks/results/design_choices.md``):
 
     * the ReLU runs after the pooling, on a quarter of the values: max and ReLU
       commute, both being monotone;
     * a last convolution whose kernel covers its whole input (MiniGrid's 7x7 view
-      leaves 2x2) is a linear map of the flattened input, and one matmul is about
-      3x faster than oneDNN's convolution at that size.
+      leaves 2x2) is a linear map of the flattened input, and one matmul is
+      faster than oneDNN's convolution at that size.
 
     Expects channels-last float images ``[N, C, H, W]``.
     """
@@ -76,17 +76,16 @@ def is_image_space(space: gym.Space) -> bool:
 class GroupedImageEncoder(nn.Module):
     """``members`` independent MiniGrid CNNs over ``[N, H, W, C]`` images (any dtype).
 
-    Measured on one CPU thread for 672 MiniGrid images, separate convolutions
-    (20 ms forward+backward for four members) beat one grouped convolution
-    (34 ms), so the members keep their own layers and share only the input cast.
+    Separate convolutions per member are faster on CPU than one grouped
+    convolution (``benchmarks/results/design_choices.md``), so the members keep
+    their own layers and share only the input cast.
     """
 
     def __init__(self, observation_space: gym.spaces.Box, members: int = 1) -> None:
         super().__init__()
         height, width, channels = observation_space.shape
         # Channels-last weights and inputs: the env's HWC images need no transpose, and
-        # oneDNN's convolutions are faster in that layout (measured on one thread, 1344
-        # MiniGrid images: 11.1 ms forward+backward per CNN against 16.4 ms in NCHW).
+        # oneDNN's convolutions are faster in that layout (benchmarks/results/design_choices.md).
         self.members = nn.ModuleList(MiniGridCNN(channels) for _ in range(members)).to(
             memory_format=torch.channels_last
         )

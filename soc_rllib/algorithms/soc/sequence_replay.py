@@ -5,8 +5,8 @@ exactly as ``EpisodeReplayBuffer`` does. Only sampling differs: instead of
 building an episode slice per sequence (and a learner connector then reading
 the slices back), :meth:`SequenceEpisodeReplayBuffer.sample_sequences` copies
 each sequence straight from the stored episodes' arrays into the ``[N, T]``
-batch the Learner consumes (measured on DoorKey, 64 sequences of 20 steps:
-about 1 ms against 7-10 ms for RLlib's sampling plus batching).
+batch the Learner consumes, several times faster than RLlib's sampling plus
+batching (``benchmarks/results/design_choices.md``).
 
 Each sequence holds every observation including the one after its last step
 (the bootstrap state: no separate NEXT_OBS pass), the option stored with each

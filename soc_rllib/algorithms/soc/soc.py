@@ -159,16 +159,15 @@ class SOCConfig(AlgorithmConfig):
         self.replay_ratio = 32.0
         self.sequence_length = 20
         self.burn_in_length = 5
-        # 64 sequences of 20 steps: per transition, larger batches cost less (measured:
-        # 59 ms for 640 transitions, 95 ms for 1280 on one core).
+        # 64 sequences of 20 steps: per transition, larger batches cost less
+        # (benchmarks/results/design_choices.md).
         self.train_batch_size_per_learner = 64 * 20
         self.num_steps_sampled_before_learning_starts = 1000
         self.replay_buffer_config = {"type": SequenceEpisodeReplayBuffer, "capacity": 100_000}
         # A resumed trial continues on the buffer it had, not on a fresh warm-up (README: checkpoint sizes).
         self.store_buffer_in_checkpoints = True
         # Sampling: 8 envs x 100 steps per request to the EnvRunner; shorter fragments
-        # spend more of each iteration waiting on requests (measured on DoorKey:
-        # 366 env steps/s with 20, 399 with 50, 416 with 100).
+        # spend more of each iteration waiting on requests (benchmarks/results/design_choices.md).
         self.rollout_fragment_length = 100
         self.min_sample_timesteps_per_iteration = 1000
         self.min_time_s_per_iteration = None
