@@ -10,8 +10,10 @@ from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 from ray.rllib.env.single_agent_episode import SingleAgentEpisode
 
 from soc_rllib import OCConfig, SOCConfig
-from soc_rllib.algorithms.soc.sequence_replay import LOSS_MASK, OPTIONS, SEQUENCE_LENGTHS, SequenceEpisodeReplayBuffer
-from soc_rllib.algorithms.soc.soc_rl_module import BETA_FIRED, OPTION, OPTION_SWITCHED, SOCTorchRLModule
+from soc_rllib.algorithms.network_settings import NETWORK_DEFAULTS
+from soc_rllib.algorithms.soc.columns import BETA_FIRED, LOSS_MASK, OPTION, OPTION_SWITCHED, OPTIONS, SEQUENCE_LENGTHS
+from soc_rllib.algorithms.soc.sequence_replay import SequenceEpisodeReplayBuffer
+from soc_rllib.algorithms.soc.soc_rl_module import SOCTorchRLModule
 from soc_rllib.envs import make_env
 
 MINIGRID = "MiniGrid-Empty-5x5-v0"
@@ -88,6 +90,75 @@ def test_option_persists_while_beta_does_not_fire_and_switches_when_it_does():
     assert len(torch.stack(switched).unique()) == 3, "with epsilon=1 new options are drawn uniformly"
 
 
+def _set_inter_q(module, values) -> None:
+    """Make both twins' Q_psi(s, .) equal ``values`` in every state."""
+    with torch.no_grad():
+        module.critics.inter_head.weight.zero_()
+        module.critics.inter_head.bias.copy_(torch.tensor(values).expand_as(module.critics.inter_head.bias))
+
+
+def first_options(module, n: int, explore: bool = True) -> torch.Tensor:
+    """The options picked at the first step of ``n`` episodes from the same observation."""
+    obs = np.repeat(make_env(MINIGRID).reset(seed=0)[0][None], n, axis=0)
+    out, _ = act(module, obs, batched_initial_state(module, n), explore=explore)
+    return out[OPTION][:, 0]
+
+
+GREEDY_Q = [0.0, 1.0, 0.5]  # option 1 is the greedy one
+
+
+@pytest.mark.parametrize("training", [{"option_epsilon": 0.0}, {"option_epsilon": 1.0}, {}])
+def test_inference_picks_the_greedy_option_whatever_the_exploration(training):
+    module = build_module(**training)
+    _set_inter_q(module, GREEDY_Q)
+    assert (first_options(module, 64, explore=False) == 1).all()
+
+
+def test_exploring_epsilon_greedy_picks_the_greedy_option_with_epsilon_zero():
+    module = build_module(option_epsilon=0.0)
+    _set_inter_q(module, GREEDY_Q)
+    assert (first_options(module, 64) == 1).all()
+
+
+def test_exploring_boltzmann_at_a_low_temperature_picks_the_greedy_option():
+    module = build_module(option_selection="boltzmann", option_temperature=1e-3)
+    _set_inter_q(module, GREEDY_Q)
+    # softmax([0, 1, 0.5] / 1e-3): the others have weight exp(-500) or less
+    assert (first_options(module, 64) == 1).all()
+
+
+def test_exploring_boltzmann_follows_the_softmax_of_the_option_values():
+    module = build_module(option_selection="boltzmann", option_temperature=1.0)
+    _set_inter_q(module, [0.0, float(np.log(3.0)), 0.0])
+    torch.manual_seed(0)
+    options = first_options(module, 3000)
+    frequencies = torch.bincount(options, minlength=3) / len(options)
+    # softmax([0, ln 3, 0]) = [1/5, 3/5, 1/5] (std ~ 0.009 with 3000 samples)
+    assert torch.allclose(frequencies, torch.tensor([0.2, 0.6, 0.2]), atol=0.04), frequencies
+
+
+def test_exploring_boltzmann_at_a_huge_temperature_is_near_uniform():
+    module = build_module(option_selection="boltzmann", option_temperature=1e6)
+    _set_inter_q(module, GREEDY_Q)
+    torch.manual_seed(0)
+    options = first_options(module, 3000)
+    frequencies = torch.bincount(options, minlength=3) / len(options)
+    assert torch.all((frequencies > 0.29) & (frequencies < 0.38)), frequencies
+
+
+def test_inference_ends_an_option_where_beta_exceeds_one_half():
+    module = build_module()
+    n = 8
+    obs = np.stack([make_env(MINIGRID).reset(seed=i)[0] for i in range(n)])
+    _, state = act(module, obs, batched_initial_state(module, n), explore=False)
+    _set_termination(module, 0.1)  # beta = sigmoid(0.1) ~ 0.525: ends every option
+    out, state = act(module, obs, state, explore=False)
+    assert out[BETA_FIRED].all() and out[OPTION_SWITCHED].all()
+    _set_termination(module, -0.1)  # beta ~ 0.475: keeps every option
+    out, _ = act(module, obs, state, explore=False)
+    assert not out[BETA_FIRED].any() and not out[OPTION_SWITCHED].any()
+
+
 def test_inference_is_greedy_over_options_and_actions():
     module = build_module()
     obs = np.stack([make_env(MINIGRID).reset(seed=i)[0] for i in range(4)])
@@ -105,6 +176,39 @@ def test_continuous_actions_are_squashed_into_the_box():
     actions = out[Columns.ACTIONS]
     assert actions.shape == (6, 1, 2) and actions.dtype == torch.float32
     assert (actions.abs() < 1).all()
+
+
+def test_network_settings_default_to_socs_sizes_and_reach_the_networks():
+    default = build_module(env_name="SparseReacher-v0")  # vector observations: the MLP encoder
+    assert default.policy.encoder.first.out_features == 64 and default.termination.hidden_size == 32
+    assert (default.policy.core.comm_num_heads, default.policy.core.comm_key_size) == (1, 16)
+    module = build_module(
+        env_name="SparseReacher-v0",
+        encoder_hidden_size=24,
+        termination_hidden_size=12,
+        comm_num_heads=2,
+        comm_key_size=5,
+    )
+    assert module.policy.encoder.first.out_features == module.policy.encoder.second.out_features == 24
+    assert module.termination.lstm.hidden_size == 12
+    core = module.policy.core
+    assert (core.comm_num_heads, core.comm_key_size) == (2, 5)
+    assert core.comm_qkv.out_features == 2 * (2 * 5 + core.comm_value_size)
+    assert module.get_initial_state()["beta_h"].shape == (1, 12)
+
+
+def test_a_model_config_from_before_the_network_settings_builds_the_default_networks():
+    config = SOCConfig().environment("SparseReacher-v0")
+    env = make_env("SparseReacher-v0")
+    older = {key: value for key, value in config.model_config.items() if key not in NETWORK_DEFAULTS}
+    module = RLModuleSpec(
+        module_class=SOCTorchRLModule,
+        observation_space=env.observation_space,
+        action_space=env.action_space,
+        model_config=older,
+    ).build()
+    assert module.policy.encoder.first.out_features == 64 and module.termination.hidden_size == 32
+    assert (module.policy.core.comm_num_heads, module.policy.core.comm_key_size) == (1, 16)
 
 
 def test_squashed_gaussian_log_prob_matches_change_of_variables():

@@ -5,8 +5,8 @@ exactly as ``EpisodeReplayBuffer`` does. Only sampling differs: instead of
 building an episode slice per sequence (and a learner connector then reading
 the slices back), :meth:`SequenceEpisodeReplayBuffer.sample_sequences` copies
 each sequence straight from the stored episodes' arrays into the ``[N, T]``
-batch the Learner consumes (measured on DoorKey, 64 sequences of 20 steps:
-about 1 ms against 7-10 ms for RLlib's sampling plus batching).
+batch the Learner consumes, several times faster than RLlib's sampling plus
+batching (``benchmarks/results/design_choices.md``).
 
 Each sequence holds every observation including the one after its last step
 (the bootstrap state: no separate NEXT_OBS pass), the option stored with each
@@ -27,10 +27,7 @@ from ray.rllib.core.columns import Columns
 from ray.rllib.env.single_agent_episode import SingleAgentEpisode
 from ray.rllib.utils.replay_buffers.episode_replay_buffer import EpisodeReplayBuffer
 
-OPTIONS = "options"
-LOSS_MASK = "loss_mask"
-SEQUENCE_LENGTHS = "sequence_lengths"
-OPTION = "option"  # the per-step model output that holds the option in use
+from soc_rllib.algorithms.soc.columns import LOSS_MASK, OPTION, OPTIONS, SEQUENCE_LENGTHS
 
 StateDict = Mapping[str, np.ndarray]
 

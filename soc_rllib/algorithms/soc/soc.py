@@ -47,14 +47,24 @@ from ray.rllib.utils.metrics import (
 from ray.rllib.utils.numpy import convert_to_numpy
 from ray.rllib.utils.serialization import deserialize_type
 
+from soc_rllib.algorithms.network_settings import NETWORK_DEFAULTS, shared_model_config
 from soc_rllib.algorithms.presets import library_default, preset
-from soc_rllib.algorithms.soc.sequence_replay import SEQUENCE_LENGTHS, SequenceEpisodeReplayBuffer
+from soc_rllib.algorithms.soc.columns import (
+    NUM_TRANSITIONS_TRAINED_LIFETIME,
+    OPTION_STATS,
+    REPLAY_RATIO,
+    SEQUENCE_LENGTHS,
+)
+from soc_rllib.algorithms.soc.option_counts import OptionCounts
+from soc_rllib.algorithms.soc.sequence_replay import SequenceEpisodeReplayBuffer
 from soc_rllib.algorithms.validation import (
+    check_bool,
     check_discount_and_clipping,
     check_env,
     check_int,
     check_learning_rate,
     check_mechanisms,
+    check_network_settings,
     check_number,
     check_positive_ints,
     fail,
@@ -66,10 +76,6 @@ SHARING_MODES = ("JointP", "SepV", "SepComm")
 OPTION_SELECTIONS = ("epsilon_greedy", "boltzmann")
 OPTION_VALUES = ("max", "policy")
 
-# Keys of the result dict (under ``LEARNER_RESULTS`` / the top level).
-NUM_TRANSITIONS_TRAINED_LIFETIME = "num_transitions_trained_lifetime"
-REPLAY_RATIO = "replay_ratio"
-OPTION_STATS = "options"
 # Keys of SOC's part of its checkpoint state (beside RLlib's components).
 REPLAY_BUFFER_STATE = "replay_buffer"
 COUNTERS_STATE = "soc_counters"
@@ -120,6 +126,10 @@ class SOCConfig(AlgorithmConfig):
         self.mechanism_hidden_size = 6
         self.value_size = 32
         self.critic_hidden_size = 32
+        self.encoder_hidden_size = NETWORK_DEFAULTS["encoder_hidden_size"]
+        self.termination_hidden_size = NETWORK_DEFAULTS["termination_hidden_size"]
+        self.comm_num_heads = NETWORK_DEFAULTS["comm_num_heads"]
+        self.comm_key_size = NETWORK_DEFAULTS["comm_key_size"]
         self.sharing: tuple[str, ...] = ()
         # Losses. Settings in presets.DEPARTURES differ from the thesis; the reasons are measured there.
         self.gamma = library_default("gamma")
@@ -128,6 +138,7 @@ class SOCConfig(AlgorithmConfig):
         self.critic_lr = None
         self.termination_lr = None
         self.alpha_lr = None
+        self.adam_epsilon = NETWORK_DEFAULTS["adam_epsilon"]
         self.alpha = 1e-3
         # A fixed alpha (thesis). A learned one ("auto") rose without bound on DoorKey-6x6 once the policy
         # was near-deterministic, until the soft values' entropy outweighed the goal (study section 3).
@@ -148,16 +159,15 @@ class SOCConfig(AlgorithmConfig):
         self.replay_ratio = 32.0
         self.sequence_length = 20
         self.burn_in_length = 5
-        # 64 sequences of 20 steps: per transition, larger batches cost less (measured:
-        # 59 ms for 640 transitions, 95 ms for 1280 on one core).
+        # 64 sequences of 20 steps: per transition, larger batches cost less
+        # (benchmarks/results/design_choices.md).
         self.train_batch_size_per_learner = 64 * 20
         self.num_steps_sampled_before_learning_starts = 1000
         self.replay_buffer_config = {"type": SequenceEpisodeReplayBuffer, "capacity": 100_000}
         # A resumed trial continues on the buffer it had, not on a fresh warm-up (README: checkpoint sizes).
         self.store_buffer_in_checkpoints = True
         # Sampling: 8 envs x 100 steps per request to the EnvRunner; shorter fragments
-        # spend more of each iteration waiting on requests (measured on DoorKey:
-        # 366 env steps/s with 20, 399 with 50, 416 with 100).
+        # spend more of each iteration waiting on requests (benchmarks/results/design_choices.md).
         self.rollout_fragment_length = 100
         self.min_sample_timesteps_per_iteration = 1000
         self.min_time_s_per_iteration = None
@@ -184,11 +194,16 @@ class SOCConfig(AlgorithmConfig):
         mechanism_hidden_size: int = NotProvided,
         value_size: int = NotProvided,
         critic_hidden_size: int = NotProvided,
+        encoder_hidden_size: int = NotProvided,
+        termination_hidden_size: int = NotProvided,
+        comm_num_heads: int = NotProvided,
+        comm_key_size: int = NotProvided,
         sharing: tuple[str, ...] | list[str] = NotProvided,
         actor_lr: float | None = NotProvided,
         critic_lr: float | None = NotProvided,
         termination_lr: float | None = NotProvided,
         alpha_lr: float | None = NotProvided,
+        adam_epsilon: float = NotProvided,
         alpha: float = NotProvided,
         target_entropy: float | str | None = NotProvided,
         tau: float = NotProvided,
@@ -219,11 +234,17 @@ class SOCConfig(AlgorithmConfig):
             mechanism_hidden_size: LSTM size of each mechanism (thesis "hidden size").
             value_size: size of each mechanism's share of the factored state W^V x.
             critic_hidden_size: LSTM size of each of the four critics.
+            encoder_hidden_size: width of the intra-option policy's MLP encoder of
+                vector observations (images go through a CNN of fixed channels).
+            termination_hidden_size: LSTM size of the termination network beta.
+            comm_num_heads: attention heads of the mechanisms' communication (eq. 3.22).
+            comm_key_size: key and query size of each communication head.
             sharing: ablations of thesis Fig. 5-9, any of "JointP" (one W^P row for
                 all options), "SepV" (a W^V per option), "SepComm" (communication
                 weights per option).
             actor_lr, critic_lr, termination_lr, alpha_lr: per-component learning
                 rates; None takes ``lr``.
+            adam_epsilon: epsilon of every component's Adam optimiser.
             alpha: entropy temperature of the intra-option policies (the initial
                 value when it is learned).
             target_entropy: None keeps ``alpha`` fixed (thesis); a number (nats) or
@@ -268,10 +289,15 @@ class SOCConfig(AlgorithmConfig):
             "mechanism_hidden_size": mechanism_hidden_size,
             "value_size": value_size,
             "critic_hidden_size": critic_hidden_size,
+            "encoder_hidden_size": encoder_hidden_size,
+            "termination_hidden_size": termination_hidden_size,
+            "comm_num_heads": comm_num_heads,
+            "comm_key_size": comm_key_size,
             "actor_lr": actor_lr,
             "critic_lr": critic_lr,
             "termination_lr": termination_lr,
             "alpha_lr": alpha_lr,
+            "adam_epsilon": adam_epsilon,
             "alpha": alpha,
             "target_entropy": target_entropy,
             "tau": tau,
@@ -310,10 +336,16 @@ class SOCConfig(AlgorithmConfig):
 
     def _validate_soc(self) -> None:
         check_positive_ints(
-            self, "num_options", "critic_hidden_size", "sequence_length", "train_batch_size_per_learner"
+            self,
+            "num_options",
+            "critic_hidden_size",
+            "termination_hidden_size",
+            "sequence_length",
+            "train_batch_size_per_learner",
         )
         check_int(self, "num_steps_sampled_before_learning_starts", low=0)
         check_mechanisms(self)
+        check_network_settings(self)
         unknown = [mode for mode in self.sharing if mode not in SHARING_MODES]
         if unknown:
             fail(self, f"unknown sharing mode {unknown[0]!r}; allowed: {', '.join(SHARING_MODES)}")
@@ -341,27 +373,21 @@ class SOCConfig(AlgorithmConfig):
                 fail(self, f"target_entropy must be None, 'auto' or a finite number of nats, got {entropy!r}")
             if self.alpha <= 0:
                 fail(self, f"a learned alpha (target_entropy={entropy!r}) needs alpha > 0 to start from")
-        burn_in = self.burn_in_length
-        if (
-            isinstance(burn_in, bool)
-            or not isinstance(burn_in, (int, np.integer))
-            or not 0 <= burn_in < self.sequence_length
-        ):
-            fail(
-                self,
-                f"burn_in_length must be an integer in [0, sequence_length={self.sequence_length}), got {burn_in!r}",
-            )
-        capacity = self.replay_buffer_config.get("capacity")
-        if isinstance(capacity, bool) or not isinstance(capacity, (int, np.integer)) or capacity < 1:
-            fail(self, f"replay_buffer_config['capacity'] must be an integer >= 1 (env steps), got {capacity!r}")
+        check_int(self, "burn_in_length", low=0, high="sequence_length", high_open=True)
+        check_int(
+            self,
+            "replay_buffer_config['capacity']",
+            low=1,
+            unit="env steps",
+            value=self.replay_buffer_config.get("capacity"),
+        )
         if self.train_batch_size_per_learner < self.sequence_length:
             fail(
                 self,
                 f"train_batch_size_per_learner={self.train_batch_size_per_learner} must hold at least one "
                 f"sequence of sequence_length={self.sequence_length} steps",
             )
-        if not isinstance(self.store_buffer_in_checkpoints, bool):
-            fail(self, f"store_buffer_in_checkpoints must be True or False, got {self.store_buffer_in_checkpoints!r}")
+        check_bool(self, "store_buffer_in_checkpoints")
         if replay_buffer_class(self.replay_buffer_config) is None:
             fail(
                 self,
@@ -382,6 +408,8 @@ class SOCConfig(AlgorithmConfig):
             "mechanism_hidden_size": self.mechanism_hidden_size,
             "value_size": self.value_size,
             "critic_hidden_size": self.critic_hidden_size,
+            "termination_hidden_size": self.termination_hidden_size,
+            **shared_model_config(self),
             "sharing": tuple(self.sharing),
             "option_selection": self.option_selection,
             "option_epsilon": self.option_epsilon,
@@ -433,7 +461,7 @@ class SOC(Algorithm):
         self._updates_owed = 0.0
         self._transitions_trained = 0
         self._option_counts_iteration = -1
-        self._option_counts: dict[str, Any] = {}
+        self._option_counts = OptionCounts.zeros(config.num_options)
         # Sequences that start an episode start from the module's initial state.
         results = self.learner_group.foreach_learner(
             lambda learner: convert_to_numpy(learner.module[DEFAULT_MODULE_ID].get_initial_state())
@@ -562,8 +590,7 @@ class SOC(Algorithm):
         """Option usage, mean option duration and termination rate over this iteration's samples."""
         if self._option_counts_iteration != self.iteration:  # a new train() call: restart the tally
             self._option_counts_iteration = self.iteration
-            self._option_counts = {"steps": 0, "starts": 0, "fired": 0, "per_option": np.zeros(self.config.num_options)}
-            self._option_counts["starts_per_option"] = np.zeros(self.config.num_options)
+            self._option_counts = OptionCounts.zeros(self.config.num_options)
         sampled = [e for e in episodes if len(e)]
         if not sampled:
             return
@@ -571,19 +598,8 @@ class SOC(Algorithm):
         def column(key: str) -> np.ndarray:
             return np.concatenate([np.asarray(e.get_extra_model_outputs(key)).reshape(-1) for e in sampled])
 
-        counts = self._option_counts
-        options = column("option")
-        counts["per_option"] += np.bincount(options, minlength=self.config.num_options)
-        switched = column("option_switched").astype(bool)
-        counts["starts"] += int(switched.sum())
-        counts["starts_per_option"] += np.bincount(options[switched], minlength=self.config.num_options)
-        counts["fired"] += int(column("beta_fired").sum())
-        counts["steps"] += len(options)
-        steps = counts["steps"]
-        for option, count in enumerate(counts["per_option"]):
-            self.metrics.log_value((OPTION_STATS, f"usage_option_{option}"), count / steps, window=1)
-            # Steps per call of this option (soc_rllib.analysis.statistics defines a call); 0: not used.
-            starts = counts["starts_per_option"][option]
-            self.metrics.log_value((OPTION_STATS, f"mean_duration_option_{option}"), count / max(starts, 1), window=1)
-        self.metrics.log_value((OPTION_STATS, "mean_duration_steps"), steps / max(counts["starts"], 1), window=1)
-        self.metrics.log_value((OPTION_STATS, "termination_rate"), counts["fired"] / steps, window=1)
+        self._option_counts += OptionCounts.of_steps(
+            column("option"), column("option_switched"), column("beta_fired"), self.config.num_options
+        )
+        for name, value in self._option_counts.metrics().items():
+            self.metrics.log_value((OPTION_STATS, name), value, window=1)

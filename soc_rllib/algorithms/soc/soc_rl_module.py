@@ -26,24 +26,26 @@ from ray.rllib.core.rl_module.apis import InferenceOnlyAPI, TargetNetworkAPI
 from ray.rllib.core.rl_module.torch import TorchRLModule
 from ray.rllib.utils.annotations import override
 
-from soc_rllib.algorithms.soc.sequence_replay import OPTIONS
+from soc_rllib.algorithms.network_settings import model_setting
+from soc_rllib.algorithms.soc import losses
+from soc_rllib.algorithms.soc.columns import (
+    BETA,
+    BETA_FIRED,
+    BETA_NEXT,
+    CRITIC_HIDDEN,
+    OPTION,
+    OPTION_SWITCHED,
+    OPTIONS,
+    POLICY_OUT,
+    TARGET_CRITIC_HIDDEN,
+)
 from soc_rllib.models.critics import RecurrentCriticEnsemble
 from soc_rllib.models.option_networks import OptionPolicy, TerminationNetwork
 
-# Extra model outputs stored with every sampled step.
-OPTION = "option"
-OPTION_SWITCHED = "option_switched"
-BETA_FIRED = "beta_fired"
-BETA = "beta"
-
-# Keys of the training forward pass.
-CRITIC_HIDDEN = "critic_hidden"
-TARGET_CRITIC_HIDDEN = "target_critic_hidden"
-POLICY_OUT = "policy_out"
-BETA_NEXT = "beta_next"
-
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
 NO_OPTION = -1
+GREEDY_TERMINATION_THRESHOLD = 0.5
+"""At inference an option ends where its beta exceeds this, instead of by a Bernoulli draw."""
 # target_entropy="auto", discrete actions: this fraction of the uniform policy's entropy log |A|.
 AUTO_ENTROPY_FRACTION = 0.5
 
@@ -98,10 +100,16 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
             top_k=cfg["top_k"],
             mechanism_hidden_size=cfg["mechanism_hidden_size"],
             value_size=cfg["value_size"],
+            encoder_hidden_size=model_setting(cfg, "encoder_hidden_size"),
+            comm_num_heads=model_setting(cfg, "comm_num_heads"),
+            comm_key_size=model_setting(cfg, "comm_key_size"),
             sharing=tuple(cfg.get("sharing", ())),
         )
         self.termination = TerminationNetwork(
-            self.policy.termination_input_size, self.num_options, bias_init=cfg.get("termination_bias_init")
+            self.policy.termination_input_size,
+            self.num_options,
+            hidden_size=model_setting(cfg, "termination_hidden_size"),
+            bias_init=cfg.get("termination_bias_init"),
         )
         self.target_entropy = resolve_target_entropy(cfg.get("target_entropy"), self.action_space)
         if self.learns_alpha:
@@ -158,12 +166,15 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
             {"h": state["beta_h"], "c": state["beta_c"]},
         )
         beta = beta[:, 0]  # [N, O]: beta(s_t, .) after the previous option
-        has_option = previous >= 0
+        episode_start = previous == NO_OPTION
         beta_previous = beta.gather(-1, previous.clamp(min=0).unsqueeze(-1)).squeeze(-1)
-        ends = torch.bernoulli(beta_previous).bool() if explore else beta_previous > 0.5
-        fired = ends & has_option
-        switched = fired | ~has_option
-        option = torch.where(switched, self._select_options(q_psi, explore), previous)
+        if explore:
+            ends = losses.sample_termination(beta_previous)
+        else:
+            ends = beta_previous > GREEDY_TERMINATION_THRESHOLD
+        fired = ends & ~episode_start
+        switched = fired | episode_start
+        option = losses.call_and_return_option(previous, fired, self._select_options(q_psi, explore), episode_start)
 
         dist_inputs, policy_state = self.policy.unroll(
             features.unsqueeze(1), option.unsqueeze(1), {"h": state["policy_h"], "c": state["policy_c"]}
@@ -174,7 +185,7 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
             OPTION: option.unsqueeze(1),
             OPTION_SWITCHED: switched.unsqueeze(1),
             BETA_FIRED: fired.unsqueeze(1),
-            BETA: torch.where(has_option, beta_previous, torch.ones_like(beta_previous)).unsqueeze(1),
+            BETA: torch.where(episode_start, torch.ones_like(beta_previous), beta_previous).unsqueeze(1),
             Columns.STATE_OUT: {
                 OPTION: option,
                 "critic_h": critic_state["h"],
@@ -187,17 +198,17 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
         }
 
     def _select_options(self, q_psi: torch.Tensor, explore: bool) -> torch.Tensor:
-        """The policy over options: greedy at inference, epsilon-greedy or Boltzmann when exploring."""
-        greedy = q_psi.argmax(dim=-1)
+        """The policy over options: greedy at inference, a draw from pi_Omega when exploring.
+
+        pi_Omega is the distribution whose expectation the Learner's ``option_value="policy"`` takes.
+        """
         if not explore:
-            return greedy
+            return q_psi.argmax(dim=-1)
         cfg = self.model_config
-        if cfg["option_selection"] == "boltzmann":
-            probs = torch.softmax(q_psi / cfg["option_temperature"], dim=-1)
-            return torch.multinomial(probs, 1).squeeze(-1)
-        random = torch.randint_like(greedy, self.num_options)
-        explore_mask = torch.rand(greedy.shape, device=greedy.device) < cfg["option_epsilon"]
-        return torch.where(explore_mask, random, greedy)
+        probs = losses.policy_over_options_probs(
+            q_psi, cfg["option_selection"], cfg["option_epsilon"], cfg["option_temperature"]
+        )
+        return losses.sample_options(probs)
 
     def _sample_actions(self, dist_inputs: torch.Tensor, explore: bool) -> torch.Tensor:
         if self.discrete:
