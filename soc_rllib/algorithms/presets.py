@@ -6,7 +6,8 @@ each algorithm's config takes the keys it knows from a preset.
 
 ``DEPARTURES`` lists every setting whose library default differs from the
 thesis, with the thesis's value and the measured reason (the study of issue 12,
-``benchmarks/results/doorkey_study.md``). ``preset("minigrid-doorkey")`` is the
+``benchmarks/results/doorkey_study.md``); ``DOMAIN_DEPARTURES`` the table values
+of one domain that the library's preset replaces, the same way. ``preset("minigrid-doorkey")`` is the
 thesis's domain values with the library's settings; ``preset("minigrid-doorkey-thesis")``
 is the thesis's values throughout, so a user can run either.
 """
@@ -93,6 +94,24 @@ DEPARTURES = MappingProxyType(
 )
 """Settings of the SOC family whose defaults differ from the thesis (``gamma`` for every algorithm)."""
 
+DOMAIN_DEPARTURES = MappingProxyType(
+    {
+        "minigrid-empty": MappingProxyType(
+            {
+                "alpha": Departure(
+                    1e-3,
+                    5e-3,
+                    "with gamma 0.99 and a bootstrapped time limit, a uniform policy's entropy is worth up to "
+                    "alpha log|A| / (1 - gamma) = 0.97 at 5e-3, more than the goal's ~0.95: SOC learned to wander "
+                    "(eval 0.91 at 31k env steps, 0.07 at 80k, entropy -> log 7; study section 6). 1e-3, the "
+                    "thesis's alpha on the other MiniGrid domains, is worth 0.19",
+                ),
+            }
+        ),
+    }
+)
+"""Per preset: table values the library's variant replaces, each with the thesis's value and the reason."""
+
 THESIS_SUFFIX = "-thesis"
 PRESETS = MappingProxyType(
     {
@@ -116,5 +135,7 @@ def preset(name: str) -> dict:
     if name not in PRESETS:
         raise ValueError(f"unknown preset {name!r}; allowed: {', '.join(PRESETS)}")
     thesis = name.endswith(THESIS_SUFFIX)
-    chosen = {key: departure.thesis if thesis else departure.value for key, departure in DEPARTURES.items()}
+    domain = name.removesuffix(THESIS_SUFFIX)
+    departures = {**DEPARTURES, **DOMAIN_DEPARTURES.get(domain, {})}
+    chosen = {key: departure.thesis if thesis else departure.value for key, departure in departures.items()}
     return {**PRESETS[name], **chosen}

@@ -13,7 +13,7 @@ from ray.rllib.core.columns import Columns
 from ray.rllib.core.rl_module.rl_module import RLModule
 
 from soc_rllib import OC, SOC, OCConfig, SOCConfig
-from soc_rllib.algorithms.presets import DEPARTURES, PRESETS, THESIS_SUFFIX
+from soc_rllib.algorithms.presets import DEPARTURES, PRESETS, THESIS_SUFFIX, preset
 from soc_rllib.algorithms.soc.columns import BETA_FIRED, OPTION, OPTION_SWITCHED
 from soc_rllib.algorithms.soc.sequence_replay import SequenceEpisodeReplayBuffer
 
@@ -86,8 +86,8 @@ def test_presets_set_the_thesis_tables_and_the_departures_or_the_thesis_values(n
     config.validate()
     assert config.env == PRESETS[name]["env"]
     assert config.num_options == 3
-    table = {key: value for key, value in PRESETS[name].items() if key not in ("env", *DEPARTURES)}
-    assert {key: getattr(config, key) for key in table} == table
+    expected = {key: value for key, value in preset(name).items() if key != "env"}
+    assert {key: getattr(config, key) for key in expected} == expected
     thesis = name.endswith(THESIS_SUFFIX)
     for key, departure in DEPARTURES.items():
         assert getattr(config, key) == (departure.thesis if thesis else departure.value), key
