@@ -8,7 +8,7 @@ them on any worker.
 from soc_rllib import envs  # noqa: F401  (registers the environment names)
 from soc_rllib.algorithms.a2c import A2C, A2CConfig
 from soc_rllib.algorithms.oc import OC, OCConfig
-from soc_rllib.algorithms.ppo_lstm import PPOLSTMConfig
+from soc_rllib.algorithms.ppo_lstm import PPOLSTMConfig, PPOLSTMMiniGridConfig
 from soc_rllib.algorithms.sac_recurrent import SACRecurrent, SACRecurrentConfig
 from soc_rllib.algorithms.soc import SOC, SOCConfig
 
@@ -20,6 +20,7 @@ __all__ = [
     "A2CConfig",
     "OCConfig",
     "PPOLSTMConfig",
+    "PPOLSTMMiniGridConfig",
     "SACRecurrent",
     "SACRecurrentConfig",
     "SOCConfig",

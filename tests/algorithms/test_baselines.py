@@ -7,7 +7,7 @@ import pytest
 from fast_config import fast_config
 from ray.rllib.core import DEFAULT_MODULE_ID
 
-from soc_rllib import PPOLSTMConfig, SACRecurrent, SACRecurrentConfig
+from soc_rllib import PPOLSTMConfig, PPOLSTMMiniGridConfig, SACRecurrent, SACRecurrentConfig
 from soc_rllib.algorithms.presets import DEPARTURES, PRESETS
 
 
@@ -40,6 +40,36 @@ def test_ppo_lstm_preset_takes_the_domain_env_lr_and_gamma():
     assert (config.lr, config.gamma) == (PRESETS["minigrid-empty"]["lr"], DEPARTURES["gamma"].value)
     assert PPOLSTMConfig.from_preset("minigrid-empty-thesis").gamma == 0.95
     assert config.model_config["use_lstm"] is True
+
+
+# rl-starter-files' scripts/train.py defaults, in RLlib's names.
+RL_STARTER_FILES_PPO = {
+    "lr": 1e-3,
+    "gamma": 0.99,
+    "lambda_": 0.95,
+    "entropy_coeff": 0.01,
+    "clip_param": 0.2,
+    "num_epochs": 4,
+    "minibatch_size": 256,
+    "train_batch_size_per_learner": 2048,
+    "grad_clip": 0.5,
+    "vf_loss_coeff": 0.5,
+}
+
+
+def settings(config, names) -> dict:
+    return {name: getattr(config, name) for name in names}
+
+
+def test_ppo_lstm_minigrid_takes_rl_starter_files_settings_and_only_the_presets_env():
+    config = PPOLSTMMiniGridConfig.from_preset("minigrid-doorkey")
+    config.validate()
+    assert config.env == PRESETS["minigrid-doorkey"]["env"]
+    assert settings(config, RL_STARTER_FILES_PPO) == RL_STARTER_FILES_PPO  # not the preset's lr 5e-4
+    assert (config.num_env_runners, config.num_envs_per_env_runner, config.get_rollout_fragment_length()) == (1, 8, 256)
+    assert config.model_config["use_lstm"] is True
+    # RLlib's defaults stay reachable: the plain row is unchanged.
+    assert (PPOLSTMConfig().num_epochs, PPOLSTMConfig().lr) == (30, 5e-5)
 
 
 @pytest.mark.parametrize("env", ["MiniGrid-DoorKey-6x6-v0", "SparseReacher-v0"])

@@ -6,10 +6,10 @@ import logging
 
 import pytest
 
-from soc_rllib import A2CConfig, OCConfig, PPOLSTMConfig, SACRecurrentConfig, SOCConfig
+from soc_rllib import A2CConfig, OCConfig, PPOLSTMConfig, PPOLSTMMiniGridConfig, SACRecurrentConfig, SOCConfig
 
 MINIGRID = "MiniGrid-Empty-5x5-v0"
-CONFIGS = [SOCConfig, OCConfig, SACRecurrentConfig, A2CConfig, PPOLSTMConfig]
+CONFIGS = [SOCConfig, OCConfig, SACRecurrentConfig, A2CConfig, PPOLSTMConfig, PPOLSTMMiniGridConfig]
 
 
 @pytest.fixture
