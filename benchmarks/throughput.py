@@ -3,7 +3,8 @@
 Every off-policy row trains at the same replay ratio (trained transitions per
 sampled env step) on SOC's default batch of sequences; the on-policy A2C rows
 train on every sampled step once, PPO-LSTM (RLlib's PPO with its defaults) on
-every step for its number of epochs. Each algorithm runs with its own default
+every step for its number of epochs (PPO-LSTM-MiniGrid: rl-starter-files' 4 epochs
+of 2,048 steps, ``PPOLSTMMiniGridConfig``). Each algorithm runs with its own default
 EnvRunner setup unless ``--env-runners`` overrides it. Each row builds its algorithm, warms up
 past the first learning step, then times ``--iterations`` training iterations.
 Writes ``benchmarks/results/throughput.md``.
@@ -22,7 +23,7 @@ import ray
 import torch
 from ray.rllib.algorithms.dqn import DQNConfig
 
-from soc_rllib import A2CConfig, OCConfig, PPOLSTMConfig, SOCConfig
+from soc_rllib import A2CConfig, OCConfig, PPOLSTMConfig, PPOLSTMMiniGridConfig, SOCConfig
 from soc_rllib.algorithms.connectors import FloatObservationsMixin
 
 ENV = "MiniGrid-DoorKey-6x6-v0"
@@ -107,7 +108,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--replay-ratio", type=float, default=32.0)
     parser.add_argument("--iterations", type=int, default=6)
-    parser.add_argument("--rows", default="SOC,OC,DQN-LSTM,A2C,A2C-RIM,PPO-LSTM")
+    parser.add_argument("--rows", default="SOC,OC,DQN-LSTM,A2C,A2C-RIM,PPO-LSTM,PPO-LSTM-MiniGrid")
     parser.add_argument("--env-runners", type=int, default=None, help="override num_env_runners of every row")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "throughput.md")
     args = parser.parse_args()
@@ -121,6 +122,7 @@ def main() -> None:
         "A2C": lambda: a2c("lstm"),
         "A2C-RIM": lambda: a2c("rim"),
         "PPO-LSTM": lambda: PPOLSTMConfig().environment(ENV),
+        "PPO-LSTM-MiniGrid": lambda: PPOLSTMMiniGridConfig().environment(ENV),
     }
     results = {}
     for name in args.rows.split(","):
@@ -136,7 +138,8 @@ def main() -> None:
             f"replay ratio {args.replay_ratio} trained transitions per env step, batches of "
             f"{BATCH // SEQUENCE_LENGTH} sequences x {SEQUENCE_LENGTH} steps, {WARMUP_STEPS} warm-up steps; "
             f"{args.iterations} timed iterations of at least {STEPS_PER_ITERATION} env steps. A2C rows are on-policy "
-            "(each step trained once); PPO-LSTM is RLlib's PPO with its own defaults."
+            "(each step trained once); PPO-LSTM is RLlib's PPO with its own defaults, PPO-LSTM-MiniGrid "
+            "with rl-starter-files' (PPOLSTMMiniGridConfig)."
         ),
         "",
         f"EnvRunners: {'each algorithm' + chr(39) + 's default' if args.env_runners is None else args.env_runners}.",

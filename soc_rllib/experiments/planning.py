@@ -24,6 +24,7 @@ MEASURED_ENV_STEPS_PER_S: Mapping[str, float] = {
     "A2C": 562,
     "A2C-RIM": 435,
     "PPO-LSTM": 78,
+    "PPO-LSTM-MiniGrid": 302,
 }
 """Training env steps/s per row of ``THROUGHPUT_SOURCE`` (a test checks that the two agree)."""
 MEASURED_CPUS = 2
@@ -36,6 +37,7 @@ THROUGHPUT_ROW: Mapping[str, str] = {
     # Recurrent SAC is SOC's code path with one option and OC's unfactored core; it has no row of its own.
     "SAC": "OC",
     "PPO": "PPO-LSTM",
+    "PPO-MiniGrid": "PPO-LSTM-MiniGrid",
 }
 """The measured row each algorithm name of an experiment file is estimated with."""
 

@@ -23,7 +23,7 @@ import yaml
 
 from soc_rllib.algorithms.a2c.a2c import A2CConfig
 from soc_rllib.algorithms.oc.oc import OCConfig
-from soc_rllib.algorithms.ppo_lstm.ppo_lstm import PPOLSTMConfig
+from soc_rllib.algorithms.ppo_lstm.ppo_lstm import PPOLSTMConfig, PPOLSTMMiniGridConfig
 from soc_rllib.algorithms.presets import PRESETS
 from soc_rllib.algorithms.sac_recurrent.sac_recurrent import SACRecurrentConfig
 from soc_rllib.algorithms.soc.soc import SOCConfig
@@ -37,6 +37,7 @@ ALGORITHMS: Mapping[str, tuple[type, dict[str, Any]]] = {
     "A2C-RIM": (A2CConfig, {"core": "rim"}),
     "SAC": (SACRecurrentConfig, {}),
     "PPO": (PPOLSTMConfig, {}),
+    "PPO-MiniGrid": (PPOLSTMMiniGridConfig, {}),
 }
 DISTRIBUTIONS = ("choice", "uniform", "loguniform", "randint")
 SCHEDULERS = ("asha", "none")

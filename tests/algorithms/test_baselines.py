@@ -9,6 +9,8 @@ from ray.rllib.core import DEFAULT_MODULE_ID
 
 from soc_rllib import PPOLSTMConfig, PPOLSTMMiniGridConfig, SACRecurrent, SACRecurrentConfig
 from soc_rllib.algorithms.presets import DEPARTURES, PRESETS
+from soc_rllib.experiments import parse_spec
+from soc_rllib.experiments.spec import build_algorithm_config
 
 
 def test_recurrent_sac_is_soc_with_one_option_and_no_state_abstraction():
@@ -70,6 +72,22 @@ def test_ppo_lstm_minigrid_takes_rl_starter_files_settings_and_only_the_presets_
     assert config.model_config["use_lstm"] is True
     # RLlib's defaults stay reachable: the plain row is unchanged.
     assert (PPOLSTMConfig().num_epochs, PPOLSTMConfig().lr) == (30, 5e-5)
+
+
+def test_an_experiment_file_selects_the_tuned_ppo_and_can_override_it():
+    spec = parse_spec(
+        {
+            "name": "tuned",
+            "algorithms": ["PPO-MiniGrid", {"name": "PPO-MiniGrid", "label": "slow", "training": {"lr": 3e-4}}],
+            "environments": [{"name": "MiniGrid-DoorKey-6x6-v0", "preset": "minigrid-doorkey"}],
+            "seeds": [0],
+            "budget_env_steps": 4096,
+        }
+    )
+    tuned, slow = (build_algorithm_config(trial, resources={}, eval_episodes=20) for trial in spec.trials)
+    assert isinstance(tuned, PPOLSTMMiniGridConfig)
+    assert settings(tuned, RL_STARTER_FILES_PPO) == RL_STARTER_FILES_PPO
+    assert settings(slow, RL_STARTER_FILES_PPO) == {**RL_STARTER_FILES_PPO, "lr": 3e-4}
 
 
 @pytest.mark.parametrize("env", ["MiniGrid-DoorKey-6x6-v0", "SparseReacher-v0"])
