@@ -165,6 +165,7 @@ EXPECTED_TRIALS = {
     "study_moving_bandits.yaml": 2 * 2 * 3,
     "study_multiroom.yaml": 1 * 1 * 3,
     "study_empty.yaml": 1 * 1 * 3,
+    "time_to_solve.yaml": 3 * 1 * 3,
 }
 
 
