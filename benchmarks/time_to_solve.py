@@ -82,17 +82,13 @@ def run_document(
         evaluation["episodes"] = eval_episodes
     return {
         **document,
-        "name": run_name(document["name"], row, seed),
+        "name": f"{document['name']}_{safe_label(row)}_seed{seed}",
         "algorithms": [algorithm],
         "environments": [environment],
         "seeds": [seed],
         "budget_env_steps": budget,
         "evaluation": evaluation,
     }
-
-
-def run_name(name: str, row: str, seed: int) -> str:
-    return f"{name}_{safe_label(row)}_seed{seed}"
 
 
 def first_reaching(curve: list[dict[str, float]], target: float) -> dict[str, float] | None:
