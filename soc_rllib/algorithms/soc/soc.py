@@ -443,6 +443,18 @@ class SOCConfig(AlgorithmConfig):
 SAMPLE_TAG = "soc_sample"
 
 
+def train_batch(sequences: dict[str, Any]) -> MultiAgentBatch:
+    """The Learner's batch of ``sample_sequences``' numpy arrays.
+
+    Numpy, not tensors: the Learner (RLlib's ``_convert_batch_type``) copies
+    every column, the recurrent state included, onto its own device, the GPU
+    with ``num_gpus_per_learner``.
+    """
+    return MultiAgentBatch(
+        {DEFAULT_MODULE_ID: SampleBatch(sequences)}, env_steps=int(sequences[SEQUENCE_LENGTHS].sum())
+    )
+
+
 def _sample_with_metrics(env_runner) -> tuple[list, dict]:
     return env_runner.sample(), env_runner.get_metrics()
 
@@ -530,12 +542,9 @@ class SOC(Algorithm):
                     burn_in_length=self.config.burn_in_length,
                     initial_state=self._initial_state,
                 )
-            batch = MultiAgentBatch(
-                {DEFAULT_MODULE_ID: SampleBatch(sequences)}, env_steps=int(sequences[SEQUENCE_LENGTHS].sum())
-            )
             with self.metrics.log_time((TIMERS, LEARNER_UPDATE_TIMER)):
                 learner_results = self.learner_group.update(
-                    batch=batch, timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: sampled_lifetime}
+                    batch=train_batch(sequences), timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: sampled_lifetime}
                 )
             self.metrics.aggregate(learner_results, key=LEARNER_RESULTS)
         self._transitions_trained += num_updates * transitions_per_update
