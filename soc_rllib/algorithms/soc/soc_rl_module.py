@@ -135,7 +135,8 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
             self.termination.initial_state(),
         )
         return {
-            OPTION: torch.tensor(NO_OPTION, dtype=torch.int64),
+            # On the networks' device like the rest: a GPU module's state is all on the GPU.
+            OPTION: critic["h"].new_full((), NO_OPTION, dtype=torch.int64),
             "critic_h": critic["h"],
             "critic_c": critic["c"],
             "policy_h": policy["h"],
