@@ -11,6 +11,7 @@ import math
 import numbers
 
 import numpy as np
+import torch
 from ray.rllib.algorithms.algorithm_config import NotProvided
 
 from soc_rllib.envs import check_env_name
@@ -133,3 +134,19 @@ def check_env(config) -> None:
                 check_env_name(config.env)
             except ValueError as error:
                 fail(config, str(error))
+
+
+def check_learner_device(config) -> None:
+    """A GPU Learner needs a CUDA device in its own process; without one RLlib fails deep in its build.
+
+    Checked where the Learner is built, not in ``validate``: Tune validates
+    every trial's config on its driver, which may have no GPU while the
+    trial's process has one.
+    """
+    if config.num_gpus_per_learner > 0 and not torch.cuda.is_available():
+        why = "is built without CUDA" if torch.version.cuda is None else "finds no GPU"
+        fail(
+            config,
+            f"num_gpus_per_learner={config.num_gpus_per_learner} needs a CUDA device, and this process sees none "
+            f"(torch {torch.__version__} {why}); set num_gpus_per_learner=0 to train on the CPU",
+        )

@@ -110,3 +110,29 @@ def test_acting_and_the_initial_state_stay_on_the_module_device(case):
             with torch.no_grad():
                 out = forward({Columns.OBS: obs, Columns.STATE_IN: state})
             assert out[Columns.ACTIONS].device.type == "cpu"
+
+
+@pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])
+def test_a_gpu_learner_without_cuda_is_refused_with_a_clear_error(config_cls, monkeypatch):
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    config = config_cls().environment(MINIGRID).learners(num_gpus_per_learner=1)
+    config.validate()  # a CPU-only Tune driver validates GPU trials it does not run
+    with pytest.raises(ValueError, match="num_gpus_per_learner=1 needs a CUDA device, and this process sees none"):
+        config.build_learner(env=make_env(MINIGRID))
+
+
+@pytest.mark.parametrize(
+    "learners, bundles",
+    [
+        # The local Learner trains in the main process: its GPU joins that bundle (then the EnvRunner's).
+        ({"num_gpus_per_learner": 1}, [{"CPU": 1, "GPU": 1}, {"CPU": 1}]),
+        # A remote Learner gets a bundle of its own.
+        ({"num_gpus_per_learner": 1, "num_learners": 1}, [{"CPU": 1}, {"CPU": 1}, {"GPU": 1}]),
+        ({}, [{"CPU": 1}, {"CPU": 1}]),
+    ],
+)
+def test_the_resource_request_holds_the_learners_gpu(learners, bundles, monkeypatch):
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)  # Tune's driver may have no GPU
+    config = SOCConfig().environment(MINIGRID).learners(**learners)
+    request = config.algo_class.default_resource_request(config)
+    assert [{k: v for k, v in bundle.items() if v} for bundle in request.bundles] == bundles

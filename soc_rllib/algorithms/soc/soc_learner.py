@@ -39,6 +39,7 @@ from soc_rllib.algorithms.soc.columns import (
 )
 from soc_rllib.algorithms.tensor_ops import masked_mean
 from soc_rllib.algorithms.threads import use_learner_threads
+from soc_rllib.algorithms.validation import check_learner_device
 
 COMPONENTS = ("critic", "actor", "termination")
 ALPHA_COMPONENT = "alpha"
@@ -201,6 +202,7 @@ class SOCTorchLearner(TorchLearner):
 
     @override(TorchLearner)
     def build(self) -> None:
+        check_learner_device(self.config)
         use_learner_threads(self.config)
         super().build()
         self.module.foreach_module(
