@@ -28,14 +28,13 @@ REACHER = "SparseReacher-v0"
 CASES = {
     "SOC": (SOCConfig, MINIGRID, {}),
     "OC": (OCConfig, MINIGRID, {}),
-    # Every optional branch of the losses: learned alpha, Q(lambda), V under pi_Omega, normalised advantages.
-    "SOC-all-options": (
+    # The branches the defaults (Q(lambda), V under epsilon-greedy pi_Omega, a fixed alpha) leave out.
+    "SOC-thesis-targets": (SOCConfig, MINIGRID, {"td_lambda": 0.0, "option_value": "max"}),
+    "SOC-learned-alpha": (
         SOCConfig,
         MINIGRID,
         {
             "target_entropy": "auto",
-            "td_lambda": 0.8,
-            "option_value": "policy",
             "option_selection": "boltzmann",
             "normalize_termination_advantage": True,
             "sharing": ("SepV", "SepComm"),
