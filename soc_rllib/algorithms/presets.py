@@ -96,7 +96,8 @@ DEPARTURES = MappingProxyType(
 
 # With gamma 0.99 (a departure above) the time limit bootstraps, so the entropy of a uniform policy is worth
 # up to alpha log|A| / (1 - gamma) in value: the thesis's alpha 5e-3 makes that as large as the unit reward.
-# 1e-3, the thesis's alpha on DoorKey and MultiRoom, keeps it at about a fifth (study section 7).
+# On Empty that made SOC unlearn the task; 1e-3, the thesis's alpha on DoorKey and MultiRoom, keeps it at a
+# fifth. Moving Bandits keeps 5e-3: there 1e-3 learned 2 goals later and 5 goals no better (study section 8).
 DOMAIN_DEPARTURES = MappingProxyType(
     {
         "minigrid-empty": MappingProxyType(
@@ -107,17 +108,6 @@ DOMAIN_DEPARTURES = MappingProxyType(
                     "at 5e-3 wandering uniformly is worth up to 5e-3 log 7 / 0.01 = 0.97, more than the goal's "
                     "~0.95: SOC learned to wander (seed 1: eval 0.91 at 31k env steps, 0.07 at 80k, policy "
                     "entropy -> log 7); 1e-3 bounds it at 0.19",
-                ),
-            }
-        ),
-        "moving-bandits": MappingProxyType(
-            {
-                "alpha": Departure(
-                    1e-3,
-                    5e-3,
-                    "at 5e-3 a uniform policy's entropy is worth up to 5e-3 log 5 / 0.01 = 0.80 against the "
-                    "goal's 1: with 5 goals SOC and OC stayed uniform (policy entropy 1.58-1.60 of log 5 = 1.61, "
-                    "mean inter-option Q 0.77-0.79, eval near chance); 1e-3 bounds it at 0.16",
                 ),
             }
         ),
