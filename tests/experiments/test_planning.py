@@ -39,11 +39,12 @@ def test_the_plan_states_trials_env_steps_trials_at_once_and_the_estimate():
     assert "trials: 6 (2 algorithms x 1 environments x 3 seeds)" in text
     assert "50,400 per trial, 302,400 in total" in text
     assert "trials at once: 2 (up to 1 CPUs per trial, 2 CPUs on this machine)" in text
-    # 3 SOC trials at 504 env steps/s and 3 A2C trials at 562, measured on both cores: two one-CPU
-    # trials at a time keep the same two cores busy, so they take as long as the trials one after another.
-    seconds = 3 * 50_400 / 504 + 3 * 50_400 / 562
+    # 3 SOC and 3 A2C trials at their rates measured on both cores: two one-CPU trials at a time
+    # keep the same two cores busy, so they take as long as the trials one after another.
+    soc, a2c = MEASURED_ENV_STEPS_PER_S["SOC"], MEASURED_ENV_STEPS_PER_S["A2C"]
+    seconds = 3 * 50_400 / soc + 3 * 50_400 / a2c
     assert f"estimated wall-clock: {format_duration(seconds)} of training" in text
-    assert THROUGHPUT_SOURCE in text and "SOC 504, A2C 562 env steps/s" in text
+    assert THROUGHPUT_SOURCE in text and f"SOC {soc:g}, A2C {a2c:g} env steps/s" in text
 
 
 def test_trials_at_once_follow_cpus_and_the_concurrency_cap():
