@@ -69,6 +69,48 @@ class MiniGridCNN(nn.Module):
         return nn.functional.linear(flat, weight, self.conv3.bias).relu_()
 
 
+def unique_rows(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """The distinct rows of ``x [N, *]`` (bitwise) and, per row, the index of its distinct row.
+
+    ``x[inverse]`` rebuilds ``x``. Rows are grouped by a 64-bit hash of their bytes
+    (one sort of N keys) and every row is then compared with its group's first row,
+    so the result is exact whatever the hash does: a collision falls back to
+    ``torch.unique(dim=0)``, a lexicographic sort of whole rows, several times slower.
+    The order of the distinct rows is unspecified.
+    """
+    n = x.shape[0]
+    rows = x.reshape(n, -1).contiguous().view(torch.uint8)
+    words = nn.functional.pad(rows, (0, -rows.shape[1] % 8)).view(torch.int64)  # 8 bytes per word
+    keys = (words * _hash_multipliers(words.shape[1], x.device)).sum(dim=1)  # int64 products wrap around
+    _, inverse = torch.unique(keys, return_inverse=True)
+    first = _first_occurrences(inverse)
+    if not torch.equal(words[first][inverse], words):
+        _, inverse = torch.unique(words, dim=0, return_inverse=True)
+        first = _first_occurrences(inverse)
+    return x[first], inverse
+
+
+def _first_occurrences(inverse: torch.Tensor) -> torch.Tensor:
+    """For each group of ``inverse`` (labels 0..G-1), the index of its first row."""
+    n = inverse.shape[0]
+    groups = int(inverse.max()) + 1 if n else 0
+    first = torch.full((groups,), n, dtype=torch.int64, device=inverse.device)
+    return first.scatter_reduce_(0, inverse, torch.arange(n, device=inverse.device), reduce="amin")
+
+
+_HASH_MULTIPLIERS: dict[tuple[int, torch.device], torch.Tensor] = {}
+
+
+def _hash_multipliers(width: int, device: torch.device) -> torch.Tensor:
+    """Fixed odd 64-bit multipliers, one per word (seeded by the width: no draw from the global RNG)."""
+    key = (width, device)
+    if key not in _HASH_MULTIPLIERS:
+        generator = torch.Generator().manual_seed(width)
+        odd = torch.randint(-(2**62), 2**62, (width,), generator=generator, dtype=torch.int64) * 2 + 1
+        _HASH_MULTIPLIERS[key] = odd.to(device)
+    return _HASH_MULTIPLIERS[key]
+
+
 def is_image_space(space: gym.Space) -> bool:
     return isinstance(space, gym.spaces.Box) and len(space.shape) == 3
 
@@ -79,6 +121,11 @@ class GroupedImageEncoder(nn.Module):
     Separate convolutions per member are faster on CPU than one grouped
     convolution (``benchmarks/results/design_choices.md``), so the members keep
     their own layers and share only the input cast.
+
+    Each distinct image goes through the CNNs once and its features are copied to
+    every place it occurs: a replayed MiniGrid batch repeats its images many times
+    over (about one in ten of DoorKey's 1,344 is distinct), and the copy's backward
+    sums the duplicates' gradients, as the convolutions' weight gradients would.
     """
 
     def __init__(self, observation_space: gym.spaces.Box, members: int = 1) -> None:
@@ -94,9 +141,10 @@ class GroupedImageEncoder(nn.Module):
             self.output_size = self.members[0](sample).shape[-1]
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        distinct, inverse = unique_rows(obs)
         # uint8 HWC from the env -> float NCHW in channels-last layout (the same memory order).
-        images = obs.permute(0, 3, 1, 2).float().contiguous(memory_format=torch.channels_last)
-        return torch.stack([member(images) for member in self.members], dim=1)
+        images = distinct.permute(0, 3, 1, 2).float().contiguous(memory_format=torch.channels_last)
+        return torch.stack([member(images) for member in self.members], dim=1)[inverse]
 
 
 class GroupedVectorEncoder(nn.Module):

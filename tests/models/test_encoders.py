@@ -1,4 +1,4 @@
-"""Observation encoders: shapes, member independence, and the fast pooling path."""
+"""Observation encoders: shapes, member independence, the fast pooling path and the encoding of repeated images."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from soc_rllib.models.encoders import MiniGridCNN, make_encoder, max_pool_2x2
+from soc_rllib.models.encoders import MiniGridCNN, make_encoder, max_pool_2x2, unique_rows
 
 IMAGE = gym.spaces.Box(0, 255, (7, 7, 3), np.uint8)
 
@@ -67,3 +67,49 @@ def test_vector_encoder_shapes_and_bad_space():
     assert encoder(torch.randn(3, 10)).shape == (3, 2, 16)
     with pytest.raises(ValueError, match="not supported"):
         make_encoder(gym.spaces.Discrete(3), hidden_size=16)
+
+
+def rows_with_repeats(generator: torch.Generator) -> torch.Tensor:
+    """24 MiniGrid-like images drawn from 5 distinct ones, in a shuffled order."""
+    distinct = torch.randint(0, 11, (5, 7, 7, 3), dtype=torch.uint8, generator=generator)
+    return distinct[torch.randint(0, 5, (24,), generator=generator)]
+
+
+def test_unique_rows_finds_each_distinct_row_once_and_rebuilds_the_input():
+    obs = rows_with_repeats(torch.Generator().manual_seed(0))
+    distinct, inverse = unique_rows(obs)
+    assert distinct.shape[0] == len({tuple(row.flatten().tolist()) for row in obs})
+    assert len({tuple(row.flatten().tolist()) for row in distinct}) == distinct.shape[0]
+    assert torch.equal(distinct[inverse], obs)
+
+
+def test_unique_rows_is_exact_when_every_hash_collides(monkeypatch):
+    import soc_rllib.models.encoders as encoders
+
+    monkeypatch.setattr(encoders, "_hash_multipliers", lambda width, device: torch.zeros(width, dtype=torch.int64))
+    obs = rows_with_repeats(torch.Generator().manual_seed(1))
+    distinct, inverse = unique_rows(obs)  # every key is 0: the check must catch it
+    assert distinct.shape[0] == len({tuple(row.flatten().tolist()) for row in obs})
+    assert torch.equal(distinct[inverse], obs)
+
+
+def test_unique_rows_compares_float_rows_bitwise():
+    rows = torch.tensor([[0.0, 1.0], [-0.0, 1.0], [0.0, 1.0]])
+    distinct, inverse = unique_rows(rows)
+    assert distinct.shape[0] == 2 and inverse[0] == inverse[2] != inverse[1]
+    assert torch.equal(distinct[inverse].view(torch.int32), rows.view(torch.int32))
+
+
+def test_image_encoder_on_repeated_images_equals_one_image_at_a_time_in_value_and_gradient():
+    """Each distinct image is encoded once; values and weight gradients match encoding every image alone."""
+    encoder = make_encoder(IMAGE, hidden_size=32, members=2)
+    obs = rows_with_repeats(torch.Generator().manual_seed(2))
+    weights = torch.randn(obs.shape[0], 2, encoder.output_size)  # a different weight for every occurrence
+    parameters = list(encoder.parameters())
+    features = encoder(obs)
+    grads = torch.autograd.grad((features * weights).sum(), parameters)
+    one_by_one = torch.cat([encoder(image.unsqueeze(0)) for image in obs])
+    grads_one_by_one = torch.autograd.grad((one_by_one * weights).sum(), parameters)
+    torch.testing.assert_close(features, one_by_one)
+    for grad, expected in zip(grads, grads_one_by_one, strict=True):
+        torch.testing.assert_close(grad, expected)
