@@ -4,7 +4,8 @@ Rows: SOC and OC with their defaults (preset ``minigrid-doorkey``) and PPO-LSTM
 with rl-starter-files' MiniGrid settings (``PPO-MiniGrid``), seeds 0, 1, 2. Every
 (row, seed) is an experiment of the project's Tune runner of its own, with the
 protocol of ``tune_configs/time_to_solve.yaml`` (20 evaluation episodes every
-10,000 env steps, actions sampled as in training) and its row's budget; they run
+10,000 env steps, actions sampled as in training), ending at its first evaluation
+at the target (``--target``) or else at its row's budget; they run
 one after another, seed by seed, on this machine. Each finished run goes to
 ``time_to_solve.json`` as it finishes and the table to ``time_to_solve.md``
 (both in ``--out``); ``--resume`` keeps the finished runs and restarts an
@@ -65,8 +66,12 @@ def run_document(
     env: str | None = None,
     eval_interval: int | None = None,
     eval_episodes: int | None = None,
+    target: float | None = None,
 ) -> dict[str, Any]:
-    """The experiment file of one run: ``document`` cut down to ``row`` and ``seed``, with the run's budget."""
+    """The experiment file of one run: ``document`` cut down to ``row`` and ``seed``, with the run's budget.
+
+    ``target`` replaces the file's ``evaluation.stop_at_return``: the run ends at its first evaluation there.
+    """
     (algorithm,) = [
         entry
         for entry in document["algorithms"]
@@ -80,6 +85,8 @@ def run_document(
         evaluation["interval_env_steps"] = eval_interval
     if eval_episodes is not None:
         evaluation["episodes"] = eval_episodes
+    if target is not None:
+        evaluation["stop_at_return"] = target
     return {
         **document,
         "name": f"{document['name']}_{safe_label(row)}_seed{seed}",
@@ -178,7 +185,7 @@ def markdown(results: dict[str, Any], rows: list[str], seeds: list[int]) -> str:
             "experiment of its own, run one after another on one machine; each evaluates "
             f"{protocol['eval_episodes']} episodes every {protocol['eval_interval_env_steps']:,} env steps, "
             f"{'actions (and options, terminations) sampled as in training' if protocol['eval_explore'] else 'greedy'}"
-            ", until the row's budget"
+            ", until its first evaluation at the target (`evaluation.stop_at_return`) or else the row's budget"
             + (f" (here the script's times {protocol['budget_scale']:g})." if protocol["budget_scale"] != 1 else ".")
         ),
         "",
@@ -190,7 +197,8 @@ def markdown(results: dict[str, Any], rows: list[str], seeds: list[int]) -> str:
             "is the sum of those evaluations' `timers/evaluation_s`. The one checkpoint, at a run's end, is in "
             "'run seconds' (and in 'seconds to it' when the last evaluation is the first to reach the target). "
             "Ray's and Tune's start before the trial is in none of them; each run's whole call is listed below "
-            "the machine. The mean ± sample std is over the seeds that reached the target."
+            "the machine. The mean ± sample std is over the seeds that reached the target. A run that reaches "
+            "the target stops there, so its 'final eval return' is that evaluation's."
         ),
         "",
         "Machine: "
@@ -322,6 +330,7 @@ def main() -> None:
             env=args.env,
             eval_interval=args.eval_interval,
             eval_episodes=args.eval_episodes,
+            target=args.target,
         )
         for seed in seeds
         for row in rows

@@ -93,6 +93,11 @@ def plan(spec: ExperimentSpec, cpus: int | None = None) -> str:
         (
             f"  evaluation: every {spec.eval_interval_env_steps:,} env steps, {spec.eval_episodes} episodes, "
             f"{evaluation_mode(spec.eval_explore)}"
+            + (
+                f"; a trial ends at its first evaluation return >= {spec.eval_stop_at_return:g}"
+                if spec.eval_stop_at_return is not None
+                else ""
+            )
         ),
         f"  algorithms: {', '.join(algorithms)}",
         f"  environments: {', '.join(environments)}",

@@ -153,6 +153,7 @@ def write_spec(spec: ExperimentSpec, experiment_dir: str) -> None:
         "auc_versus": spec.auc_versus,
         "eval_episodes": spec.eval_episodes,
         "eval_explore": spec.eval_explore,
+        "eval_stop_at_return": spec.eval_stop_at_return,
         "trials": [trial.to_dict() for trial in spec.trials],
     }
     write_text(join(experiment_dir, SPEC_FILE), json.dumps(document, indent=1))
@@ -175,6 +176,7 @@ def _new_tuner(spec: ExperimentSpec, trainable, storage_path: str, verbose: int)
         "eval_interval_env_steps": spec.eval_interval_env_steps,
         "eval_episodes": spec.eval_episodes,
         "eval_explore": spec.eval_explore,
+        "eval_stop_at_return": spec.eval_stop_at_return,
         "resources": spec.resources,
         "checkpoint_every_evaluations": spec.checkpoint_every_evaluations,
         "checkpoint_replay_buffer": spec.checkpoint_replay_buffer,
@@ -300,10 +302,14 @@ def train_trial(config: dict[str, Any], trials: dict[str, dict[str, Any]]) -> No
                 keys.TRIAL_KEY: trial.trial_key,
             }
             metrics = {key: values[key] for key in reported}
-            if evaluations % run["checkpoint_every_evaluations"] == 0 or env_steps >= budget:
+            target = run.get("eval_stop_at_return")
+            reached = target is not None and values[keys.EVAL_RETURN] >= target  # NaN (no episode) never does
+            if evaluations % run["checkpoint_every_evaluations"] == 0 or env_steps >= budget or reached:
                 _report_with_checkpoint(algo, metrics, evaluations)
             else:
                 tune.report(metrics)
+            if reached:
+                break
     finally:
         algo.stop()
 

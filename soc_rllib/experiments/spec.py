@@ -98,6 +98,8 @@ class ExperimentSpec:
     eval_episodes: int
     trials: tuple[Trial, ...]
     eval_explore: bool = True
+    eval_stop_at_return: float | None = None
+    """``evaluation.stop_at_return``: a trial ends at its first evaluation whose mean return reaches it."""
     algorithm_labels: tuple[str, ...] = ()
     environment_labels: tuple[str, ...] = ()
     seeds: tuple[int, ...] = ()
@@ -152,7 +154,7 @@ def parse_spec(document: Any, *, source: str = "<spec>", smoke: bool = False) ->
         document = _apply_smoke(source, document)
     name = _check_name(source, "name", document["name"])
     budget = _positive_int(source, "budget_env_steps", document["budget_env_steps"])
-    interval, episodes, explore = _evaluation(source, document.get("evaluation", {}), budget)
+    interval, episodes, explore, stop_at_return = _evaluation(source, document.get("evaluation", {}), budget)
     seeds = _seeds(source, document["seeds"])
     algorithms = _algorithms(source, document["algorithms"])
     environments = _environments(source, document["environments"])
@@ -171,6 +173,7 @@ def parse_spec(document: Any, *, source: str = "<spec>", smoke: bool = False) ->
         eval_interval_env_steps=interval,
         eval_episodes=episodes,
         eval_explore=explore,
+        eval_stop_at_return=stop_at_return,
         trials=tuple(_expand(algorithms, environments, seeds, common, grid)),
         algorithm_labels=tuple(entry["label"] for entry in algorithms),
         environment_labels=tuple(entry["label"] for entry in environments),
@@ -191,10 +194,10 @@ def parse_spec(document: Any, *, source: str = "<spec>", smoke: bool = False) ->
     return spec
 
 
-def _evaluation(source: str, evaluation: Any, budget: int) -> tuple[int, int, bool]:
-    """(interval in env steps, episodes, explore) of the ``evaluation`` section."""
+def _evaluation(source: str, evaluation: Any, budget: int) -> tuple[int, int, bool, float | None]:
+    """(interval in env steps, episodes, explore, stop_at_return) of the ``evaluation`` section."""
     evaluation = _mapping(source, "evaluation", evaluation)
-    _check_keys(source, "evaluation", evaluation, ("interval_env_steps", "episodes", "explore"))
+    _check_keys(source, "evaluation", evaluation, ("interval_env_steps", "episodes", "explore", "stop_at_return"))
     interval = _positive_int(
         source, "evaluation.interval_env_steps", evaluation.get("interval_env_steps", max(1, budget // 10))
     )
@@ -202,7 +205,17 @@ def _evaluation(source: str, evaluation: Any, budget: int) -> tuple[int, int, bo
     explore = evaluation.get("explore", True)
     if not isinstance(explore, bool):
         raise SpecError(f"{source}: evaluation.explore: must be true (sample as in training) or false (greedy)")
-    return interval, episodes, explore
+    stop_at_return = evaluation.get("stop_at_return")
+    if stop_at_return is not None:
+        if isinstance(stop_at_return, bool) or not isinstance(stop_at_return, int | float) or not math.isfinite(
+            stop_at_return
+        ):
+            raise SpecError(
+                f"{source}: evaluation.stop_at_return: must be a finite number (the mean evaluation return at "
+                f"which a trial ends), got {stop_at_return!r}"
+            )
+        stop_at_return = float(stop_at_return)
+    return interval, episodes, explore, stop_at_return
 
 
 def _resources(source: str, resources: Any) -> tuple[dict[str, int], int | None]:

@@ -52,6 +52,8 @@ def test_a_run_file_is_the_protocol_cut_to_one_row_and_seed_and_it_validates():
         True,
     )
     assert spec.name == "time_to_solve_PPO-MiniGrid_seed2"
+    assert spec.eval_stop_at_return == 0.8  # the file's: a run ends at its first evaluation at the target
+    assert parse_spec(time_to_solve.run_document(document, "SOC", 0, 3000, target=0.5)).eval_stop_at_return == 0.5
     # Without overrides, the file's protocol: 20 episodes every 10,000 env steps.
     spec = parse_spec(time_to_solve.run_document(document, "SOC", 0, 500_000))
     assert (spec.trials[0].env, spec.eval_interval_env_steps, spec.eval_episodes) == (

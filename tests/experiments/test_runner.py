@@ -157,6 +157,24 @@ def tensorboard_scalars(directory: Path) -> dict[str, list[tuple[int, float]]]:
     return scalars
 
 
+def test_a_trial_ends_at_its_first_evaluation_that_reaches_stop_at_return(ray_session, tmp_path, capsys):
+    """MiniGrid returns are never negative, so a target of -1 ends each trial at its first evaluation."""
+    spec_path = tmp_path / "stopping.yaml"
+    spec_path.write_text(
+        TINY.replace("name: tiny", "name: stopping")
+        .replace("algorithms: [OC, SOC]", "algorithms: [SOC]")
+        .replace("seeds: [0, 1]", "seeds: [0]")
+        .replace("episodes: 2}", "episodes: 2, stop_at_return: -1}")
+    )
+    summary = run_experiment(spec_path, storage=tmp_path / "results")
+    assert summary.num_errors == 0
+    assert "a trial ends at its first evaluation return >= -1" in capsys.readouterr().out
+    (directory,) = summary.experiment_dir.glob("SOC_*")
+    lines = [json.loads(line) for line in (directory / "result.json").read_text().splitlines() if line.strip()]
+    assert len(lines) == 1 and 1000 <= lines[0][keys.ENV_STEPS] < BUDGET and lines[0][keys.EVAL_RETURN] >= 0
+    assert list(directory.glob("checkpoint_*")), "the trial that stopped keeps its last state"
+
+
 def test_every_trial_reports_its_learner_option_and_throughput_series(ray_session, tmp_path, capsys):
     spec_path = tmp_path / "observed.yaml"
     spec_path.write_text(OBSERVED)

@@ -77,6 +77,12 @@ def test_evaluation_explore_false_makes_the_evaluation_greedy():
     assert config.get_evaluation_config_object().explore is False
 
 
+def test_evaluation_stop_at_return_is_read_and_absent_by_default():
+    assert parse_spec(VALID).eval_stop_at_return is None
+    spec = parse_spec(with_changes(evaluation={"interval_env_steps": 500, "stop_at_return": 1}))
+    assert spec.eval_stop_at_return == 1.0
+
+
 def test_a_preset_sets_the_domain_hyperparameters():
     document = with_changes(environments=[{"name": "MiniGrid-DoorKey-6x6-v0", "preset": "reacher"}])
     trial = parse_spec(document).trials[0]
@@ -92,6 +98,8 @@ def test_a_preset_sets_the_domain_hyperparameters():
         ({"budget": 10}, ["unknown key 'budget'", "budget_env_steps"]),
         ({"evaluation": {"every": 5}}, ["evaluation", "'every'", "interval_env_steps"]),
         ({"evaluation": {"explore": "yes"}}, ["evaluation.explore", "true", "greedy"]),
+        ({"evaluation": {"stop_at_return": "0.8"}}, ["evaluation.stop_at_return", "finite number", "'0.8'"]),
+        ({"evaluation": {"stop_at_return": float("nan")}}, ["evaluation.stop_at_return", "finite number"]),
         ({"budget_env_steps": "lots"}, ["budget_env_steps", "integer"]),
         ({"seeds": []}, ["seeds", "non-empty list"]),
         ({"seeds": [0, 0]}, ["seeds", "twice"]),
