@@ -207,8 +207,10 @@ def _evaluation(source: str, evaluation: Any, budget: int) -> tuple[int, int, bo
         raise SpecError(f"{source}: evaluation.explore: must be true (sample as in training) or false (greedy)")
     stop_at_return = evaluation.get("stop_at_return")
     if stop_at_return is not None:
-        if isinstance(stop_at_return, bool) or not isinstance(stop_at_return, int | float) or not math.isfinite(
-            stop_at_return
+        if (
+            isinstance(stop_at_return, bool)
+            or not isinstance(stop_at_return, int | float)
+            or not math.isfinite(stop_at_return)
         ):
             raise SpecError(
                 f"{source}: evaluation.stop_at_return: must be a finite number (the mean evaluation return at "

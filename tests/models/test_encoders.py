@@ -84,7 +84,7 @@ def test_unique_rows_finds_each_distinct_row_once_and_rebuilds_the_input():
 
 
 def test_unique_rows_is_exact_when_every_hash_collides(monkeypatch):
-    import soc_rllib.models.encoders as encoders
+    from soc_rllib.models import encoders
 
     monkeypatch.setattr(encoders, "_hash_multipliers", lambda width, device: torch.zeros(width, dtype=torch.int64))
     obs = rows_with_repeats(torch.Generator().manual_seed(1))
