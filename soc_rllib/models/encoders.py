@@ -115,6 +115,11 @@ def is_image_space(space: gym.Space) -> bool:
     return isinstance(space, gym.spaces.Box) and len(space.shape) == 3
 
 
+DEDUPLICATE_FROM_IMAGES = 128
+"""Batches of fewer images (acting: one per env) skip the search for repeats, which costs more there than
+it saves (``benchmarks/results/design_choices.md``)."""
+
+
 class GroupedImageEncoder(nn.Module):
     """``members`` independent MiniGrid CNNs over ``[N, H, W, C]`` images (any dtype).
 
@@ -122,10 +127,11 @@ class GroupedImageEncoder(nn.Module):
     convolution (``benchmarks/results/design_choices.md``), so the members keep
     their own layers and share only the input cast.
 
-    Each distinct image goes through the CNNs once and its features are copied to
-    every place it occurs: a replayed MiniGrid batch repeats its images many times
-    over (about one in ten of DoorKey's 1,344 is distinct), and the copy's backward
-    sums the duplicates' gradients, as the convolutions' weight gradients would.
+    In a batch of at least ``DEDUPLICATE_FROM_IMAGES`` images, each distinct image
+    goes through the CNNs once and its features are copied to every place it occurs:
+    a replayed MiniGrid batch repeats its images many times over (about one in ten
+    of DoorKey's 1,344 is distinct), and the copy's backward sums the duplicates'
+    gradients, as the convolutions' weight gradients would.
     """
 
     def __init__(self, observation_space: gym.spaces.Box, members: int = 1) -> None:
@@ -141,10 +147,15 @@ class GroupedImageEncoder(nn.Module):
             self.output_size = self.members[0](sample).shape[-1]
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        if obs.shape[0] < DEDUPLICATE_FROM_IMAGES:
+            return self._encode(obs)
         distinct, inverse = unique_rows(obs)
+        return self._encode(distinct)[inverse]
+
+    def _encode(self, obs: torch.Tensor) -> torch.Tensor:
         # uint8 HWC from the env -> float NCHW in channels-last layout (the same memory order).
-        images = distinct.permute(0, 3, 1, 2).float().contiguous(memory_format=torch.channels_last)
-        return torch.stack([member(images) for member in self.members], dim=1)[inverse]
+        images = obs.permute(0, 3, 1, 2).float().contiguous(memory_format=torch.channels_last)
+        return torch.stack([member(images) for member in self.members], dim=1)
 
 
 class GroupedVectorEncoder(nn.Module):

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import torch
 
+from soc_rllib.models import encoders
 from soc_rllib.models.encoders import MiniGridCNN, make_encoder, max_pool_2x2, unique_rows
 
 IMAGE = gym.spaces.Box(0, 255, (7, 7, 3), np.uint8)
@@ -69,10 +70,10 @@ def test_vector_encoder_shapes_and_bad_space():
         make_encoder(gym.spaces.Discrete(3), hidden_size=16)
 
 
-def rows_with_repeats(generator: torch.Generator) -> torch.Tensor:
-    """24 MiniGrid-like images drawn from 5 distinct ones, in a shuffled order."""
+def rows_with_repeats(generator: torch.Generator, count: int = 24) -> torch.Tensor:
+    """``count`` MiniGrid-like images drawn from 5 distinct ones, in a shuffled order."""
     distinct = torch.randint(0, 11, (5, 7, 7, 3), dtype=torch.uint8, generator=generator)
-    return distinct[torch.randint(0, 5, (24,), generator=generator)]
+    return distinct[torch.randint(0, 5, (count,), generator=generator)]
 
 
 def test_unique_rows_finds_each_distinct_row_once_and_rebuilds_the_input():
@@ -84,8 +85,6 @@ def test_unique_rows_finds_each_distinct_row_once_and_rebuilds_the_input():
 
 
 def test_unique_rows_is_exact_when_every_hash_collides(monkeypatch):
-    from soc_rllib.models import encoders
-
     monkeypatch.setattr(encoders, "_hash_multipliers", lambda width, device: torch.zeros(width, dtype=torch.int64))
     obs = rows_with_repeats(torch.Generator().manual_seed(1))
     distinct, inverse = unique_rows(obs)  # every key is 0: the check must catch it
@@ -103,7 +102,7 @@ def test_unique_rows_compares_float_rows_bitwise():
 def test_image_encoder_on_repeated_images_equals_one_image_at_a_time_in_value_and_gradient():
     """Each distinct image is encoded once; values and weight gradients match encoding every image alone."""
     encoder = make_encoder(IMAGE, hidden_size=32, members=2)
-    obs = rows_with_repeats(torch.Generator().manual_seed(2))
+    obs = rows_with_repeats(torch.Generator().manual_seed(2), count=encoders.DEDUPLICATE_FROM_IMAGES)
     weights = torch.randn(obs.shape[0], 2, encoder.output_size)  # a different weight for every occurrence
     parameters = list(encoder.parameters())
     features = encoder(obs)
@@ -112,4 +111,5 @@ def test_image_encoder_on_repeated_images_equals_one_image_at_a_time_in_value_an
     grads_one_by_one = torch.autograd.grad((one_by_one * weights).sum(), parameters)
     torch.testing.assert_close(features, one_by_one)
     for grad, expected in zip(grads, grads_one_by_one, strict=True):
-        torch.testing.assert_close(grad, expected)
+        # The same float32 sum over 128 occurrences, added in another order.
+        torch.testing.assert_close(grad, expected, rtol=1e-4, atol=1e-4)
