@@ -143,6 +143,31 @@ def test_a_training_iteration_reports_losses_q_entropy_beta_and_option_statistic
     assert result["replay_ratio"] > 0
 
 
+def test_learner_counts_add_up_over_the_updates_between_metric_reduces(ray_session, monkeypatch):
+    """The Learner reduces its metrics after a training step's last update only; no update goes uncounted."""
+    from ray.rllib.utils.metrics import ALL_MODULES, NUM_ENV_STEPS_TRAINED_LIFETIME
+
+    from soc_rllib.algorithms.soc import soc as soc_algorithm
+
+    built = []
+
+    def recording_train_batch(sequences):
+        built.append(soc_algorithm.train_batch.__wrapped__(sequences))
+        return built[-1]
+
+    recording_train_batch.__wrapped__ = soc_algorithm.train_batch
+    monkeypatch.setattr(soc_algorithm, "train_batch", recording_train_batch)
+    algo = fast_config().build_algo()
+    try:
+        for _ in range(2):
+            result = algo.train()
+    finally:
+        algo.stop()
+    assert len(built) > 2 * 2, "several updates per training step"
+    trained = result["learners"][ALL_MODULES][NUM_ENV_STEPS_TRAINED_LIFETIME]
+    assert trained == sum(batch.env_steps() for batch in built)
+
+
 def test_option_table_value_projection_and_heads_learn(trained_soc):
     algo, before, _ = trained_soc
     after = algo.get_module().state_dict()

@@ -534,7 +534,7 @@ class SOC(Algorithm):
         self._updates_owed += sum(len(e) for e in episodes) * self.config.replay_ratio / transitions_per_update
         num_updates = int(self._updates_owed)
         self._updates_owed -= num_updates
-        for _ in range(num_updates):
+        for update in range(num_updates):
             with self.metrics.log_time((TIMERS, REPLAY_BUFFER_SAMPLE_TIMER)):
                 sequences = self.local_replay_buffer.sample_sequences(
                     num_sequences=num_sequences,
@@ -542,11 +542,17 @@ class SOC(Algorithm):
                     burn_in_length=self.config.burn_in_length,
                     initial_state=self._initial_state,
                 )
+            # The Learner's metrics are reduced after the last update only: a reduce and its aggregation cost
+            # about 3 ms, 5% of an update. Sums still add up over the updates; window-1 values are the last's.
+            last = update == num_updates - 1
             with self.metrics.log_time((TIMERS, LEARNER_UPDATE_TIMER)):
                 learner_results = self.learner_group.update(
-                    batch=train_batch(sequences), timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: sampled_lifetime}
+                    batch=train_batch(sequences),
+                    timesteps={NUM_ENV_STEPS_SAMPLED_LIFETIME: sampled_lifetime},
+                    _no_metrics_reduce=not last,
                 )
-            self.metrics.aggregate(learner_results, key=LEARNER_RESULTS)
+            if last:
+                self.metrics.aggregate(learner_results, key=LEARNER_RESULTS)
         self._transitions_trained += num_updates * transitions_per_update
 
         self.metrics.log_value(NUM_TRANSITIONS_TRAINED_LIFETIME, self._transitions_trained, window=1)
