@@ -428,6 +428,47 @@ def test_forward_sequence_equals_repeated_forward(selector):
     torch.testing.assert_close(final_seq[1], state[1])
 
 
+def autograd_option_unroll(cell: RIMCell, x, state, option):
+    """``forward_sequence`` of the option selector as autograd sees ``_step`` step by step (the reference)."""
+    batch, steps, _ = x.shape
+    h, c = state[0].transpose(0, 1), state[1].transpose(0, 1)
+    comm = cell._comm_weights()
+    gx, masks, _ = cell._prepare_option(x, option)
+    hidden = []
+    for t in range(steps):
+        h, c = cell._step(gx[t], masks[t], h, c, comm, None)
+        hidden.append(h)
+    out = torch.stack(hidden).permute(2, 0, 1, 3).reshape(batch, steps, cell.output_size)
+    return out, (h.transpose(0, 1), c.transpose(0, 1))
+
+
+@pytest.mark.parametrize("heads, key_size", [(1, 16), (2, 3)])
+def test_option_unroll_backward_equals_autograd_through_the_steps(heads, key_size):
+    """The hand-written backpropagation through time of the option selector, in value and every gradient."""
+    torch.manual_seed(11)
+    cell = make_cell("option", comm_num_heads=heads, comm_key_size=key_size).double()
+    x = torch.randn(5, 6, IN, dtype=torch.float64, requires_grad=True)
+    h0, c0 = (s.requires_grad_() for s in random_state(cell, 5, torch.float64))
+    option = options_for(cell, 5, 6)
+    weights = torch.randn(5, 6, cell.output_size, dtype=torch.float64)
+    inputs = (x, h0, c0, *cell.parameters())
+
+    def value_and_gradients(unroll, loss_of):
+        out, final = unroll(cell, x, (h0, c0), option)
+        return out, torch.autograd.grad(loss_of(out, final), inputs)
+
+    for loss_of in (
+        lambda out, final: (out * weights).sum() + final[0].square().sum() + final[1].sum(),
+        lambda out, final: (out * weights).sum(),  # no gradient into the final state
+        lambda out, final: final[1].square().sum(),  # none into the outputs
+    ):
+        out, grads = value_and_gradients(lambda *a: RIMCell.forward_sequence(*a)[:2], loss_of)
+        expected_out, expected = value_and_gradients(autograd_option_unroll, loss_of)
+        torch.testing.assert_close(out, expected_out, rtol=0, atol=0)
+        for grad, reference in zip(grads, expected, strict=True):
+            torch.testing.assert_close(grad, reference, rtol=1e-10, atol=1e-12)
+
+
 @pytest.mark.parametrize("selector", ["option", "standard"])
 def test_reset_mask_zeroes_the_state_before_the_step(selector):
     torch.manual_seed(9)
