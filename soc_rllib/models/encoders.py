@@ -106,7 +106,7 @@ def _hash_multipliers(width: int, device: torch.device) -> torch.Tensor:
     key = (width, device)
     if key not in _HASH_MULTIPLIERS:
         generator = torch.Generator().manual_seed(width)
-        odd = torch.randint(-(2**62), 2**62, (width,), generator=generator, dtype=torch.int64) * 2 + 1
+        odd = torch.randint(-(2**62), 2**62, (width,), generator=generator, dtype=torch.int64, device="cpu") * 2 + 1
         _HASH_MULTIPLIERS[key] = odd.to(device)
     return _HASH_MULTIPLIERS[key]
 

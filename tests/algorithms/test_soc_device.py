@@ -75,10 +75,13 @@ def stored_episode(module, length: int, terminated: bool, seed: int) -> SingleAg
 
 
 def replayed_sequences(module) -> dict:
-    """The numpy batch SOC's training step hands the Learner: padded, masked, from mid-episode starts too."""
+    """The numpy batch SOC's training step hands the Learner: padded, masked, from mid-episode starts too.
+
+    16 sequences of 11 steps: enough images for the encoders' search for repeated ones.
+    """
     buffer = SequenceEpisodeReplayBuffer(capacity=1000, seed=0)
     buffer.add([stored_episode(module, 7, terminated=True, seed=0), stored_episode(module, 30, False, seed=1)])
-    return buffer.sample_sequences(8, 10, 2, convert_to_numpy(module.get_initial_state()))
+    return buffer.sample_sequences(16, 10, 2, convert_to_numpy(module.get_initial_state()))
 
 
 @pytest.mark.parametrize("case", list(CASES))
