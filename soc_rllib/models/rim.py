@@ -794,12 +794,9 @@ class RIMCell(nn.Module):
         qkv = torch.baddbmm(b_qkv, h_mix, w_qkv)
         if self.sep_comm:
             qkv = _select_set(qkv, self.num_options, option)
-        q, key, val = qkv.split([heads * dk, heads * dk, heads * dv], dim=-1)
         # Batched over (sample, head); logits laid out [key, query] so that the softmax
         # runs over a non-last dim (several times faster on CPU than a last dim of size K).
-        q = q.reshape(k, batch * heads, dk).permute(1, 2, 0)  # [B*nh, dk, K query]
-        key = key.reshape(k, batch * heads, dk).transpose(0, 1)  # [B*nh, K key, dk]
-        val = val.reshape(k, batch * heads, dv).permute(1, 2, 0)  # [B*nh, dv, K key]
+        q, key, val = _attention_layout(qkv, (heads, dk, dv))
         attn = torch.softmax(torch.bmm(key, q), dim=1)  # [B*nh, K key, K query]; q is pre-scaled
         read = torch.bmm(val, attn).permute(2, 0, 1).reshape(k, batch, heads * dv)
         update = torch.baddbmm(b_out, read, w_out)
