@@ -19,12 +19,12 @@ from soc_rllib.experiments.spec import ExperimentSpec, Trial, build_algorithm_co
 
 THROUGHPUT_SOURCE = "benchmarks/results/throughput.md"
 MEASURED_ENV_STEPS_PER_S: Mapping[str, float] = {
-    "SOC": 467,
-    "OC": 468,
-    "A2C": 481,
-    "A2C-RIM": 383,
-    "PPO-LSTM": 68,
-    "PPO-LSTM-MiniGrid": 433,
+    "SOC": 693,
+    "OC": 990,
+    "A2C": 590,
+    "A2C-RIM": 368,
+    "PPO-LSTM": 79,
+    "PPO-LSTM-MiniGrid": 545,
 }
 """Training env steps/s per row of ``THROUGHPUT_SOURCE`` (a test checks that the two agree)."""
 MEASURED_CPUS = 2
