@@ -207,11 +207,7 @@ def _evaluation(source: str, evaluation: Any, budget: int) -> tuple[int, int, bo
         raise SpecError(f"{source}: evaluation.explore: must be true (sample as in training) or false (greedy)")
     stop_at_return = evaluation.get("stop_at_return")
     if stop_at_return is not None:
-        if (
-            isinstance(stop_at_return, bool)
-            or not isinstance(stop_at_return, int | float)
-            or not math.isfinite(stop_at_return)
-        ):
+        if not _is_number(stop_at_return) or not math.isfinite(stop_at_return):
             raise SpecError(
                 f"{source}: evaluation.stop_at_return: must be a finite number (the mean evaluation return at "
                 f"which a trial ends), got {stop_at_return!r}"

@@ -598,7 +598,7 @@ class RIMCell(nn.Module):
             hidden, (h, c), info = self._unroll_option(x, option, h, c, keep)
         else:
             hidden, (h, c), info = self._unroll_standard(x, h, c, keep)
-        out = torch.stack(hidden).permute(2, 0, 1, 3).reshape(batch, steps, self.output_size)
+        out = hidden.permute(2, 0, 1, 3).reshape(batch, steps, self.output_size)
         final = (h.transpose(0, 1).contiguous(), c.transpose(0, 1).contiguous())
         return out, final, info
 
@@ -631,10 +631,10 @@ class RIMCell(nn.Module):
 
     def _unroll_option(
         self, x: torch.Tensor, option: torch.Tensor, h: torch.Tensor, c: torch.Tensor, keep: list[torch.Tensor | None]
-    ) -> tuple[list[torch.Tensor], RIMState, dict[str, torch.Tensor]]:
+    ) -> tuple[torch.Tensor, RIMState, dict[str, torch.Tensor]]:
         """SOC's recurrence: the selection ignores the state, so every step's is computed before the loop.
 
-        Mechanism-major state in and out; returns each step's ``h`` ``[K, B, H]``.
+        Mechanism-major state in and out; returns every step's ``h``, ``[T, K, B, H]``.
         """
         comm = self._comm_weights()
         options = option.t().contiguous() if self.sep_comm else None  # [T, B]
@@ -642,7 +642,7 @@ class RIMCell(nn.Module):
         if not self.sep_comm and all(keep_t is None for keep_t in keep):
             heads = (self.comm_num_heads, self.comm_key_size, self.comm_value_size)
             hidden, h, c = _OptionRIMRecurrence.apply(gx, masks, h, c, self.lstm.weight_hh, *comm, heads)
-            return list(hidden.unbind(0)), (h, c), info
+            return hidden, (h, c), info
         hidden = []
         # unbind, not gx[t]: indexing's backward fills a zero tensor of all steps per step.
         for t, (gx_t, mask_t, keep_t) in enumerate(zip(gx.unbind(0), masks.unbind(0), keep, strict=True)):
@@ -650,14 +650,14 @@ class RIMCell(nn.Module):
                 h, c = h * keep_t, c * keep_t
             h, c = self._step(gx_t, mask_t, h, c, comm, None if options is None else options[t])
             hidden.append(h)
-        return hidden, (h, c), info
+        return torch.stack(hidden), (h, c), info
 
     def _unroll_standard(
         self, x: torch.Tensor, h: torch.Tensor, c: torch.Tensor, keep: list[torch.Tensor | None]
-    ) -> tuple[list[torch.Tensor], RIMState, dict[str, torch.Tensor]]:
+    ) -> tuple[torch.Tensor, RIMState, dict[str, torch.Tensor]]:
         """A2C-RIM's recurrence: each step selects from the state before it (Goyal et al.'s input attention).
 
-        Mechanism-major state in and out; returns each step's ``h`` ``[K, B, H]``.
+        Mechanism-major state in and out; returns every step's ``h``, ``[T, K, B, H]``.
         """
         comm = self._comm_weights()
         pre = {key: value if key == "g_null" else value.unbind(0) for key, value in self._prepare_standard(x).items()}
@@ -674,7 +674,7 @@ class RIMCell(nn.Module):
             "active": torch.stack(masks).squeeze(-1).permute(2, 0, 1),
             "scores": torch.stack(probs).squeeze(-1).permute(2, 0, 1),
         }
-        return hidden, (h, c), info
+        return torch.stack(hidden), (h, c), info
 
     def _require_option_selector(self, what: str) -> None:
         if self.selector != "option":
