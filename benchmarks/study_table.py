@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -26,15 +25,12 @@ from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.report import (
     METRIC_AUC,
     METRIC_V,
-    PARAMS_FILE,
-    RESULT_FILE,
     build_report,
+    export_small_files,
     load_experiment,
     run_metric,
     summarise,
 )
-
-COPIED_REPORT_FILES = ("report.md", "report.csv", "trials.csv", "experiment_spec.json")
 
 
 def mean_std(values: list[float], decimals: int = 2) -> str:
@@ -93,25 +89,6 @@ def study_table(experiment_dir: Path, target: float) -> str:
     return "\n".join(lines)
 
 
-def copy_small_files(experiment_dir: Path, destination: Path) -> None:
-    """The report, its figures and every trial's params/results (no checkpoints, no Tune state)."""
-    destination.mkdir(parents=True, exist_ok=True)
-    for name in COPIED_REPORT_FILES:
-        if (experiment_dir / name).is_file():
-            shutil.copy2(experiment_dir / name, destination / name)
-    for figure in experiment_dir.glob("*.png"):
-        shutil.copy2(figure, destination / figure.name)
-    for params in experiment_dir.rglob(PARAMS_FILE):
-        trial_dir = params.parent
-        if trial_dir == experiment_dir:
-            continue
-        target = destination / "trials" / trial_dir.name
-        target.mkdir(parents=True, exist_ok=True)
-        for name in (PARAMS_FILE, RESULT_FILE):
-            if (trial_dir / name).is_file():
-                shutil.copy2(trial_dir / name, target / name)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("experiments", nargs="+", type=Path, help="experiment directories (STORAGE/NAME)")
@@ -124,7 +101,7 @@ def main() -> None:
         build_report(experiment_dir)
         tables.append(study_table(experiment_dir, args.target))
         if args.copy_to:
-            copy_small_files(experiment_dir, args.copy_to / experiment_dir.name)
+            export_small_files(experiment_dir, args.copy_to / experiment_dir.name)
     text = "\n\n".join(tables) + "\n"
     if args.out:
         args.out.write_text(text)

@@ -17,6 +17,7 @@ from soc_rllib.experiments.report import (
     TRIALS_FILE,
     MetricRow,
     build_report,
+    export_small_files,
     format_table,
     load_experiment,
 )
@@ -156,6 +157,20 @@ def test_build_report_values(experiment: Path):
         (ENV_B, "SOC"): (2, 1, 0, 0),
         (ENV_B, "OC"): (1, 0, 1, 1),
     }
+
+
+def test_an_exported_copy_rebuilds_the_same_numbers_without_checkpoints(experiment: Path, tmp_path: Path):
+    report = build_report(experiment)
+    checkpoint = experiment / "soc_a_0" / "checkpoint_000000"
+    checkpoint.mkdir()
+    (checkpoint / "state.pkl").write_bytes(b"weights")
+    copy = export_small_files(experiment, tmp_path / "copy")
+    assert not list(copy.rglob("checkpoint_*")) and not (copy / "not_a_trial").exists()
+    assert (copy / "report.md").read_text() == report.markdown and list(copy.glob("curves_*.png"))
+    rebuilt = build_report(copy, out_dir=tmp_path / "rebuilt")
+    assert [(r.environment, r.algorithm, r.metric, r.mean, r.n) for r in rebuilt.rows] == [
+        (r.environment, r.algorithm, r.metric, r.mean, r.n) for r in report.rows
+    ]
 
 
 def test_build_report_markdown(experiment: Path):

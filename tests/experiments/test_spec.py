@@ -174,6 +174,11 @@ EXPECTED_TRIALS = {
     "study_multiroom.yaml": 1 * 1 * 3,
     "study_empty.yaml": 1 * 1 * 3,
     "time_to_solve.yaml": 3 * 1 * 3,
+    "reproduction_empty.yaml": 5 * 1 * 3,
+    "reproduction_multiroom.yaml": 5 * 1 * 3,
+    "reproduction_doorkey.yaml": 5 * 1 * 3,
+    "reproduction_moving_bandits.yaml": 2 * 3 * 3,
+    "reproduction_reacher.yaml": 2 * 1 * 3,
 }
 
 

@@ -36,11 +36,13 @@ steps/s, option duration, wall-clock, checkpoint), ``curves_<environment>.png``
 per environment and, when the spec names ``auc_versus``, ``auc_vs_<key>.png``.
 
 The modules, by job: ``loading`` (the directory), ``summary`` (groups, V and
-AUC), ``tables`` (the markdown and CSV files), ``figures`` (the PNGs) and
-``build`` (``build_report``, which runs them in turn).
+AUC), ``tables`` (the markdown and CSV files), ``figures`` (the PNGs),
+``build`` (``build_report``, which runs them in turn) and ``export``
+(``export_small_files``: the files worth committing, without checkpoints).
 """
 
 from soc_rllib.experiments.report.build import Report, build_report
+from soc_rllib.experiments.report.export import EXPORTED_REPORT_FILES, export_small_files
 from soc_rllib.experiments.report.figures import CURVE_POINTS, plot_auc_versus, plot_curves
 from soc_rllib.experiments.report.loading import (
     CHECKPOINT_GLOB,
@@ -84,6 +86,7 @@ __all__ = [
     "CSV_COLUMNS",
     "CSV_FILE",
     "CURVE_POINTS",
+    "EXPORTED_REPORT_FILES",
     "MARKDOWN_FILE",
     "METRICS",
     "METRIC_AUC",
@@ -102,6 +105,7 @@ __all__ = [
     "Report",
     "TrialRun",
     "build_report",
+    "export_small_files",
     "format_cell",
     "format_table",
     "load_experiment",

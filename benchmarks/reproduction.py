@@ -1,0 +1,320 @@
+"""The reproduction's tables: our runs of the thesis's experiments beside its Table 5.6, from committed files.
+
+The experiments are ``tune_configs/reproduction_*.yaml``. ``run`` runs them with the project's Tune
+runner one after another, each resumed where an earlier run left it and collected when it ends; ``collect``
+rebuilds each one's report and keeps its small files (report, curves, every trial's ``params.json``
+and ``result.json``; no checkpoints) under ``benchmarks/results/reproduction/<name>/``; ``tables``
+writes the generated tables, read from those copies alone, between the markers of
+``benchmarks/results/reproduction/README.md`` and of the repository's ``README.md``; ``--check``
+rewrites nothing and fails if either would change (``tests/benchmarks/test_reproduction.py``):
+
+    nohup python benchmarks/reproduction.py run --storage results &     # hours; rerun it to resume
+    python benchmarks/reproduction.py collect results/reproduction_empty results/reproduction_doorkey
+    python benchmarks/reproduction.py tables
+    python benchmarks/reproduction.py tables --check
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from scipy import stats
+
+from soc_rllib.experiments import result_keys as keys
+from soc_rllib.experiments import run_experiment
+from soc_rllib.experiments.metrics import ALPHA
+from soc_rllib.experiments.report import (
+    METRIC_AUC,
+    METRIC_AUC_RAW,
+    METRIC_V,
+    MetricRow,
+    build_report,
+    export_small_files,
+    format_cell,
+    load_experiment,
+    metric_rows,
+    summarise,
+)
+from soc_rllib.experiments.runner import TUNER_STATE_FILE
+from soc_rllib.experiments.spec import evaluation_mode
+
+REPO = Path(__file__).resolve().parents[1]
+RESULTS = REPO / "benchmarks" / "results" / "reproduction"
+RESULTS_README = RESULTS / "README.md"
+TOP_README = REPO / "README.md"
+MINIGRID = {
+    "reproduction_empty": "Empty-Random-6x6",
+    "reproduction_multiroom": "MultiRoom-N2-S4",
+    "reproduction_doorkey": "DoorKey-6x6",
+}
+"""The MiniGrid table's experiments and the column (environment label) each one fills."""
+EXPERIMENTS = (*MINIGRID, "reproduction_moving_bandits", "reproduction_reacher")
+ROWS = ("A2C", "OC", "A2C-RIM", "SOC", "PPO-LSTM")
+"""The MiniGrid table's rows: the thesis's order, then the PPO-LSTM a user would run instead."""
+THESIS_N = 10
+THESIS_TABLE_5_6 = {
+    # (row, environment): ((V mean, V std), (AUC mean, AUC std)); 10 seeds, the AUC's units not stated.
+    ("A2C", "Empty-Random-6x6"): ((0.71, 0.25), (364, 54)),
+    ("A2C", "MultiRoom-N2-S4"): ((0.62, 0.26), (104, 27)),
+    ("A2C", "DoorKey-6x6"): ((0.04, 0.07), (16, 10)),
+    ("OC", "Empty-Random-6x6"): ((0.56, 0.36), (312, 143)),
+    ("OC", "MultiRoom-N2-S4"): ((0.40, 0.15), (108, 45)),
+    ("OC", "DoorKey-6x6"): ((0.55, 0.44), (252, 217)),
+    ("A2C-RIM", "Empty-Random-6x6"): ((0.57, 0.40), (283, 47)),
+    ("A2C-RIM", "MultiRoom-N2-S4"): ((0.19, 0.23), (52, 22)),
+    ("A2C-RIM", "DoorKey-6x6"): ((0.57, 0.40), (12, 1)),
+    ("SOC", "Empty-Random-6x6"): ((0.92, 0.12), (470, 21)),
+    ("SOC", "MultiRoom-N2-S4"): ((0.75, 0.06), (200, 27)),
+    ("SOC", "DoorKey-6x6"): ((0.87, 0.17), (499, 25)),
+}
+"""Thesis Table 5.6 as printed (SOC bold in every column)."""
+MARKERS = {
+    RESULTS_README: ("<!-- reproduction:tables:begin -->", "<!-- reproduction:tables:end -->"),
+    TOP_README: ("<!-- reproduction:headline:begin -->", "<!-- reproduction:headline:end -->"),
+}
+"""Where each file's generated text goes; everything outside the markers is written by hand."""
+
+
+@dataclass(frozen=True)
+class Loaded:
+    """One committed experiment: its report rows, groups, planned and complete trial counts, trial seconds."""
+
+    name: str
+    rows: dict[tuple[str, str, str], MetricRow]
+    budget: float
+    evaluation: str
+    seeds: list
+    n_planned: int
+    n_complete: int
+    trial_seconds: float
+    status_lines: list[str]
+
+
+def load(name: str, results: Path = RESULTS) -> Loaded | None:
+    """The committed copy of experiment ``name``; None when it was not collected yet."""
+    directory = results / name
+    if not directory.is_dir():
+        return None
+    experiment = load_experiment(directory)
+    _, _, groups = summarise(experiment)
+    rows = {(row.environment, row.algorithm, row.metric): row for row in metric_rows(groups)}
+    runs = [run for group in groups for run in group.runs]
+    seconds = [run.last(keys.WALL_CLOCK_S) for run in runs]
+    return Loaded(
+        name=name,
+        rows=rows,
+        budget=experiment.budget_env_steps,
+        evaluation=evaluation_mode(experiment.eval_explore),
+        seeds=sorted({trial.get("seed") for trial in experiment.planned}),
+        n_planned=len(experiment.planned),
+        n_complete=sum(len(group.complete) for group in groups),
+        trial_seconds=sum(s for s in seconds if math.isfinite(s)),
+        status_lines=[group.status_line() for group in groups if len(group.complete) < group.n_planned],
+    )
+
+
+def against_thesis(row: MetricRow | None, thesis: tuple[float, float]) -> str:
+    """Ours against the thesis's cell by Welch's test from the summary statistics: 'match', 'above' or 'below'."""
+    if row is None or row.n < 2 or not math.isfinite(row.std):
+        return "—"
+    mean, std = thesis
+    p = stats.ttest_ind_from_stats(row.mean, row.std, row.n, mean, std, THESIS_N, equal_var=False).pvalue
+    if not math.isfinite(p):  # both spreads zero
+        p = 1.0 if row.mean == mean else 0.0
+    if p >= ALPHA:
+        return f"match (p={p:.2f})"
+    return f"{'above' if row.mean > mean else 'below'} (p={p:.3f})"
+
+
+def _thesis_cell(value: tuple[float, float], decimals: int) -> str:
+    return f"{value[0]:.{decimals}f} ± {value[1]:.{decimals}f}"
+
+
+def minigrid_tables(loaded: dict[str, Loaded | None]) -> list[str]:
+    """Per MiniGrid domain: every row's V and AUC, ours beside the thesis's, with the test of each V."""
+    lines = []
+    for name, environment in MINIGRID.items():
+        experiment = loaded[name]
+        lines += [f"### {environment}", ""]
+        if experiment is None:
+            lines += [f"`{name}` not run yet.", ""]
+            continue
+        lines += [
+            (
+                "| row | V ours (n) | V thesis (n=10) | V ours vs thesis (Welch) | AUC ours, normalised "
+                "| AUC ours, raw | AUC thesis |"
+            ),
+            "|---|---|---|---|---|---|---|",
+        ]
+        for algorithm in ROWS:
+            v = experiment.rows.get((environment, algorithm, METRIC_V))
+            auc = experiment.rows.get((environment, algorithm, METRIC_AUC))
+            raw = experiment.rows.get((environment, algorithm, METRIC_AUC_RAW))
+            thesis = THESIS_TABLE_5_6.get((algorithm, environment))
+            n = f" ({v.n})" if v is not None and v.n else ""
+            lines.append(
+                f"| {algorithm} | {format_cell(v)}{n} | {_thesis_cell(thesis[0], 2) if thesis else '—'} "
+                f"| {against_thesis(v, thesis[0]) if thesis else '—'} | {format_cell(auc)} | {format_cell(raw, 0)} "
+                f"| {_thesis_cell(thesis[1], 0) if thesis else '—'} |"
+            )
+        lines.append("")
+    return lines
+
+
+def bandits_and_reacher_tables(loaded: dict[str, Loaded | None]) -> list[str]:
+    """SOC against OC in each Moving Bandits goal count and in Reacher: V and AUC."""
+    lines = []
+    for name, title in (
+        ("reproduction_moving_bandits", "Moving Bandits (Figs 5-6, 5-7)"),
+        ("reproduction_reacher", "Sparse Reacher (Fig. 5-8)"),
+    ):
+        experiment = loaded[name]
+        lines += [f"### {title}", ""]
+        if experiment is None:
+            lines += [f"`{name}` not run yet.", ""]
+            continue
+        lines += ["| environment | row | V (n) | AUC, normalised | AUC, raw |", "|---|---|---|---|---|"]
+        environments = list(dict.fromkeys(environment for environment, _, _ in experiment.rows))
+        for environment in environments:
+            for algorithm in ("SOC", "OC"):
+                v = experiment.rows.get((environment, algorithm, METRIC_V))
+                auc = experiment.rows.get((environment, algorithm, METRIC_AUC))
+                raw = experiment.rows.get((environment, algorithm, METRIC_AUC_RAW))
+                n = f" ({v.n})" if v is not None and v.n else ""
+                lines.append(
+                    f"| {environment} | {algorithm} | {format_cell(v)}{n} | {format_cell(auc)} "
+                    f"| {format_cell(raw, 0)} |"
+                )
+        lines.append("")
+    return lines
+
+
+def protocol_table(loaded: dict[str, Loaded | None]) -> list[str]:
+    """Per experiment: budget, seeds, evaluation, trials complete, trial hours."""
+    lines = [
+        "| experiment | budget (env steps) | seeds | evaluation | trials complete | trial hours (two at a time) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name in EXPERIMENTS:
+        experiment = loaded[name]
+        if experiment is None:
+            lines.append(f"| `{name}` | | | not run yet | | |")
+            continue
+        lines.append(
+            f"| `{name}` | {experiment.budget:,.0f} | {', '.join(map(str, experiment.seeds))} "
+            f"| {experiment.evaluation} | {experiment.n_complete}/{experiment.n_planned} "
+            f"| {experiment.trial_seconds / 3600:.1f} |"
+        )
+    unfinished = [line for name in EXPERIMENTS if loaded[name] for line in loaded[name].status_lines]
+    if unfinished:
+        lines += ["", "Not complete yet:", "", *(f"- {line}" for line in unfinished)]
+    return lines
+
+
+def results_tables(loaded: dict[str, Loaded | None]) -> str:
+    return "\n".join(
+        [
+            "## Protocol and status",
+            "",
+            *protocol_table(loaded),
+            "",
+            "## MiniGrid (thesis Table 5.6)",
+            "",
+            *minigrid_tables(loaded),
+            "## SOC against OC",
+            "",
+            *bandits_and_reacher_tables(loaded),
+        ]
+    ).rstrip()
+
+
+def headline_table(loaded: dict[str, Loaded | None]) -> str:
+    """The top README's table: final V per MiniGrid domain, ours (3 seeds) beside the thesis's (10)."""
+    header = "| V (final evaluation return) | " + " | ".join(
+        f"{environment} ours | thesis" for environment in MINIGRID.values()
+    )
+    lines = [header + " |", "|---|" + "---|---|" * len(MINIGRID)]
+    for algorithm in ROWS:
+        cells = []
+        for name, environment in MINIGRID.items():
+            experiment = loaded[name]
+            row = experiment.rows.get((environment, algorithm, METRIC_V)) if experiment else None
+            thesis = THESIS_TABLE_5_6.get((algorithm, environment))
+            cells += [format_cell(row), _thesis_cell(thesis[0], 2) if thesis else "—"]
+        lines.append(f"| {algorithm} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def replaced(text: str, begin: str, end: str, body: str, path: Path) -> str:
+    pattern = re.compile(re.escape(begin) + r".*?" + re.escape(end), re.DOTALL)
+    if not pattern.search(text):
+        raise SystemExit(f"{path}: no '{begin}' ... '{end}' markers")
+    return pattern.sub(lambda _: f"{begin}\n{body}\n{end}", text, count=1)
+
+
+def generated_files(results: Path = RESULTS) -> dict[Path, str]:
+    """The two files as ``tables`` would write them."""
+    loaded = {name: load(name, results) for name in EXPERIMENTS}
+    bodies = {RESULTS_README: results_tables(loaded), TOP_README: headline_table(loaded)}
+    return {path: replaced(path.read_text(), *MARKERS[path], bodies[path], path) for path in MARKERS}
+
+
+def collect(directory: Path) -> Path:
+    """Rebuilds the experiment's report where it ran and copies its small files to ``RESULTS``."""
+    if directory.name not in EXPERIMENTS:
+        raise SystemExit(f"{directory}: not one of the reproduction's experiments {EXPERIMENTS}")
+    build_report(directory)
+    return export_small_files(directory, RESULTS / directory.name)
+
+
+def run(storage: Path, names: list[str]) -> int:
+    """Runs (or resumes) each experiment in turn and collects it; the number of failed trials in all."""
+    errors = 0
+    for name in names:
+        path = REPO / "tune_configs" / f"{name}.yaml"
+        resume = (storage / name / TUNER_STATE_FILE).exists()
+        errors += run_experiment(path, storage=storage, resume=resume).num_errors
+        print(collect(storage / name), flush=True)
+    return errors
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    commands = parser.add_subparsers(dest="command", required=True)
+    runs = commands.add_parser("run", help="run or resume the experiments in turn, collecting each")
+    runs.add_argument("--storage", type=Path, default=REPO / "results")
+    runs.add_argument("--only", default=",".join(EXPERIMENTS), help="comma-separated experiment names")
+    collect = commands.add_parser("collect", help="rebuild experiments' reports and keep their small files")
+    collect.add_argument("experiments", nargs="+", type=Path, help="experiment directories (STORAGE/NAME)")
+    tables = commands.add_parser("tables", help="write the generated tables from the committed files")
+    tables.add_argument("--check", action="store_true", help="write nothing; exit 1 if a file would change")
+    args = parser.parse_args(argv)
+    if args.command == "run":
+        unknown = set(args.only.split(",")) - set(EXPERIMENTS)
+        if unknown:
+            raise SystemExit(f"--only: {sorted(unknown)} not among {EXPERIMENTS}")
+        return 1 if run(args.storage.resolve(), args.only.split(",")) else 0
+    if args.command == "collect":
+        for directory in args.experiments:
+            print(collect(directory))
+        return 0
+    stale = []
+    for path, text in generated_files().items():
+        if path.read_text() != text:
+            stale.append(path)
+            if not args.check:
+                path.write_text(text)
+    if args.check and stale:
+        print(f"out of date: {', '.join(map(str, stale))}; run python benchmarks/reproduction.py tables")
+        return 1
+    print("unchanged" if not stale else f"wrote {', '.join(map(str, stale))}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,60 @@
+"""benchmarks/reproduction.py: the committed tables are what the committed files give; the thesis comparison."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SCRIPT = Path(__file__).parents[2] / "benchmarks" / "reproduction.py"
+_spec = importlib.util.spec_from_file_location("reproduction", SCRIPT)
+reproduction = importlib.util.module_from_spec(_spec)
+sys.modules[_spec.name] = reproduction  # its dataclass looks its module up there
+_spec.loader.exec_module(reproduction)
+
+STUDY_DOORKEY = Path(__file__).parents[2] / "benchmarks" / "results" / "doorkey_study" / "study_doorkey"
+
+
+def test_the_committed_tables_are_those_the_committed_results_give():
+    assert reproduction.main(["tables", "--check"]) == 0
+
+
+def row(mean, std, n):
+    return reproduction.MetricRow("E", "SOC", reproduction.METRIC_V, mean, std, n, n, False)
+
+
+def test_ours_against_the_thesis_is_welchs_test_from_the_summary_statistics():
+    assert reproduction.against_thesis(row(0.92, 0.12, 3), (0.92, 0.12)) == "match (p=1.00)"
+    # t = 0.5 / sqrt(0.01^2 / 3 + 0.07^2 / 10) = 22.2 on about 9.6 degrees of freedom: far below 0.001.
+    assert reproduction.against_thesis(row(0.54, 0.01, 3), (0.04, 0.07)).startswith("above (p=0.000")
+    assert reproduction.against_thesis(row(0.04, 0.01, 3), (0.54, 0.07)).startswith("below")
+    # One seed has no spread to test with.
+    assert reproduction.against_thesis(row(0.9, float("nan"), 1), (0.5, 0.1)) == "—"
+
+
+def test_a_collected_experiment_fills_its_column_from_its_trials_result_files(tmp_path):
+    shutil.copytree(STUDY_DOORKEY, tmp_path / "reproduction_doorkey")
+    loaded = {name: reproduction.load(name, tmp_path) for name in reproduction.EXPERIMENTS}
+    assert loaded["reproduction_empty"] is None
+    finals = []
+    for result in sorted((tmp_path / "reproduction_doorkey" / "trials").glob("*/result.json")):
+        lines = [json.loads(line) for line in result.read_text().splitlines() if line.strip()]
+        finals.append(lines[-1]["eval_return"])
+    expected = f"{np.mean(finals):.2f} ± {np.std(finals, ddof=1):.2f} (3)"
+    (soc_line,) = [line for line in reproduction.minigrid_tables(loaded) if line.startswith("| SOC |")]
+    assert soc_line.split(" | ")[1] == expected
+    assert soc_line.split(" | ")[2] == "0.87 ± 0.17"
+    assert loaded["reproduction_doorkey"].n_complete == loaded["reproduction_doorkey"].n_planned == 3
+    (status,) = [line for line in reproduction.protocol_table(loaded) if "reproduction_doorkey" in line]
+    assert "| 3/3 |" in status and "500,000" in status
+
+
+def test_a_file_without_its_markers_is_refused(tmp_path):
+    path = tmp_path / "README.md"
+    with pytest.raises(SystemExit, match="markers"):
+        reproduction.replaced("no markers here", "<!-- a -->", "<!-- b -->", "body", path)
