@@ -121,16 +121,30 @@ def _check_storage(spec: ExperimentSpec, experiment_dir: str, resume: bool) -> N
         _check_unchanged(spec, experiment_dir)
 
 
+RESUME_SETTINGS = (
+    "budget_env_steps",
+    "eval_interval_env_steps",
+    "eval_episodes",
+    "eval_explore",
+    "eval_stop_at_return",
+)
+"""Run settings a resume must share with the start: Tune restores the stored ones, whatever the file says now."""
+
+
 def _check_unchanged(spec: ExperimentSpec, experiment_dir: str) -> None:
-    """A resumed experiment must plan the same trials it started with."""
+    """A resumed experiment must plan the same trials, with the same budget and evaluation, it started with.
+
+    Settings an older experiment directory did not store are not compared.
+    """
     stored = json.loads(read_text(join(experiment_dir, SPEC_FILE)))
     planned = {trial["trial_key"]: trial for trial in stored["trials"]}
     current = {trial.trial_key: trial.to_dict() for trial in spec.trials}
-    if planned != current or stored["budget_env_steps"] != spec.budget_env_steps:
-        changed = sorted(set(planned) ^ set(current)) or sorted(k for k in current if planned.get(k) != current[k])
+    changed = sorted(set(planned) ^ set(current)) or sorted(k for k in current if planned.get(k) != current[k])
+    changed += [key for key in RESUME_SETTINGS if key in stored and stored[key] != getattr(spec, key)]
+    if changed:
         raise SpecError(
             f"{spec.source}: the file no longer plans the trials of {display(experiment_dir)} "
-            f"(first difference: {changed[0] if changed else 'budget_env_steps'}); resume with the file it started from"
+            f"(first difference: {changed[0]}); resume with the file it started from"
         )
 
 
@@ -151,6 +165,7 @@ def write_spec(spec: ExperimentSpec, experiment_dir: str) -> None:
         "source": spec.source,
         "budget_env_steps": spec.budget_env_steps,
         "auc_versus": spec.auc_versus,
+        "eval_interval_env_steps": spec.eval_interval_env_steps,
         "eval_episodes": spec.eval_episodes,
         "eval_explore": spec.eval_explore,
         "eval_stop_at_return": spec.eval_stop_at_return,

@@ -22,6 +22,7 @@ from soc_rllib.algorithms.soc.columns import INTER_Q_LOSS, INTRA_Q_LOSS, POLICY_
 from soc_rllib.experiments import SpecError, build_report, load_spec, run_experiment
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.report import TRIALS_FILE, load_experiment
+from soc_rllib.experiments.runner import TUNER_STATE_FILE, write_spec
 from soc_rllib.experiments.spec import build_algorithm_config
 
 BUDGET = 2000
@@ -101,6 +102,29 @@ def test_resume_skips_finished_trials_and_finishes_the_rest(ray_session, tmp_pat
     assert not experiment.missing and len(experiment.runs) == 4
     assert all(group.n_planned == len(group.complete) == 2 for group in summary.report.groups)
     assert (experiment_dir / "report.md").is_file() and (experiment_dir / "report.csv").is_file()
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "setting"),
+    [
+        ("episodes: 2", "episodes: 3", "eval_episodes"),
+        ("interval_env_steps: 1000", "interval_env_steps: 500", "eval_interval_env_steps"),
+        ("episodes: 2}", "episodes: 2, explore: false}", "eval_explore"),
+        ("episodes: 2}", "episodes: 2, stop_at_return: 0.5}", "eval_stop_at_return"),
+        (f"budget_env_steps: {BUDGET}", f"budget_env_steps: {2 * BUDGET}", "budget_env_steps"),
+    ],
+)
+def test_resume_refuses_a_changed_budget_or_evaluation(tmp_path, old, new, setting):
+    spec_path = tmp_path / "tiny.yaml"
+    spec_path.write_text(TINY)
+    experiment_dir = tmp_path / "results" / "tiny"
+    experiment_dir.mkdir(parents=True)
+    write_spec(load_spec(spec_path), str(experiment_dir))
+    (experiment_dir / TUNER_STATE_FILE).write_bytes(b"")  # Tune's state: only its presence is checked first
+    assert old in TINY
+    spec_path.write_text(TINY.replace(old, new))
+    with pytest.raises(SpecError, match=f"first difference: {setting}"):
+        run_experiment(spec_path, storage=tmp_path / "results", resume=True)
 
 
 def test_resume_needs_an_experiment(tmp_path):
