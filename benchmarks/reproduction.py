@@ -93,6 +93,8 @@ class Loaded:
     n_complete: int
     trial_seconds: float
     status_lines: list[str]
+    figures: list[str]
+    """The report's PNGs, relative to ``RESULTS``."""
 
 
 def load(name: str, results: Path = RESULTS) -> Loaded | None:
@@ -115,6 +117,7 @@ def load(name: str, results: Path = RESULTS) -> Loaded | None:
         n_complete=sum(len(group.complete) for group in groups),
         trial_seconds=sum(s for s in seconds if math.isfinite(s)),
         status_lines=[group.status_line() for group in groups if len(group.complete) < group.n_planned],
+        figures=[f"{name}/{png.name}" for png in sorted(directory.glob("*.png"))],
     )
 
 
@@ -133,6 +136,26 @@ def against_thesis(row: MetricRow | None, thesis: tuple[float, float]) -> str:
 
 def _thesis_cell(value: tuple[float, float], decimals: int) -> str:
     return f"{value[0]:.{decimals}f} ± {value[1]:.{decimals}f}"
+
+
+def soc_verdict(rows: dict[tuple[str, str, str], MetricRow], environment: str, metric: str, label: str) -> str:
+    """Where SOC stands in one column of our runs: bold best, highest without significance, or behind whom."""
+    column = [
+        row for (env, _, name), row in rows.items() if env == environment and name == metric and math.isfinite(row.mean)
+    ]
+    soc = next((row for row in column if row.algorithm == "SOC"), None)
+    if soc is None:
+        return f"{label}: SOC has no complete run yet."
+    if soc.bold:
+        return f"{label}: SOC best (bold: Welch p < {ALPHA} against every other row)."
+    above = sorted((row for row in column if row.mean > soc.mean), key=lambda row: -row.mean)
+    if not above:
+        return f"{label}: SOC's mean is the highest, but not significantly above every other row (not bold)."
+    bold = [row.algorithm for row in column if row.bold]
+    ahead = ", ".join(f"{row.algorithm} ({row.mean:.2f})" for row in above)
+    return f"{label}: SOC ({soc.mean:.2f}) is not best; higher means: {ahead}" + (
+        f"; {bold[0]} significantly best." if bold else "; no row significantly best."
+    )
 
 
 def minigrid_tables(loaded: dict[str, Loaded | None]) -> list[str]:
@@ -162,7 +185,12 @@ def minigrid_tables(loaded: dict[str, Loaded | None]) -> list[str]:
                 f"| {against_thesis(v, thesis[0]) if thesis else '—'} | {format_cell(auc)} | {format_cell(raw, 0)} "
                 f"| {_thesis_cell(thesis[1], 0) if thesis else '—'} |"
             )
-        lines.append("")
+        lines += [
+            "",
+            f"- {soc_verdict(experiment.rows, environment, METRIC_V, 'V')}",
+            f"- {soc_verdict(experiment.rows, environment, METRIC_AUC, 'AUC')}",
+            "",
+        ]
     return lines
 
 
@@ -216,6 +244,13 @@ def protocol_table(loaded: dict[str, Loaded | None]) -> list[str]:
     return lines
 
 
+def figure_list(loaded: dict[str, Loaded | None]) -> list[str]:
+    """A link to every collected report figure: the learning curves, Moving Bandits' AUC against goals."""
+    return [f"- [`{figure}`]({figure})" for name in EXPERIMENTS if loaded[name] for figure in loaded[name].figures] or [
+        "None collected yet."
+    ]
+
+
 def results_tables(loaded: dict[str, Loaded | None]) -> str:
     return "\n".join(
         [
@@ -229,6 +264,9 @@ def results_tables(loaded: dict[str, Loaded | None]) -> str:
             "## SOC against OC",
             "",
             *bandits_and_reacher_tables(loaded),
+            "## Figures",
+            "",
+            *figure_list(loaded),
         ]
     ).rstrip()
 

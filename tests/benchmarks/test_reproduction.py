@@ -58,3 +58,21 @@ def test_a_file_without_its_markers_is_refused(tmp_path):
     path = tmp_path / "README.md"
     with pytest.raises(SystemExit, match="markers"):
         reproduction.replaced("no markers here", "<!-- a -->", "<!-- b -->", "body", path)
+
+
+def rows_of(**means_and_bold):
+    return {
+        ("E", name, reproduction.METRIC_V): reproduction.MetricRow(
+            "E", name, reproduction.METRIC_V, mean, 0.1, 3, 3, bold
+        )
+        for name, (mean, bold) in means_and_bold.items()
+    }
+
+
+def test_the_verdict_says_where_soc_is_not_best():
+    verdict = reproduction.soc_verdict
+    assert "SOC best" in verdict(rows_of(SOC=(0.9, True), OC=(0.5, False)), "E", reproduction.METRIC_V, "V")
+    assert "not significantly" in verdict(rows_of(SOC=(0.9, False), OC=(0.8, False)), "E", "V", "V")
+    behind = verdict(rows_of(SOC=(0.5, False), OC=(0.6, False), PPO=(0.9, True)), "E", "V", "V")
+    assert behind == "V: SOC (0.50) is not best; higher means: PPO (0.90), OC (0.60); PPO significantly best."
+    assert "no complete run" in verdict(rows_of(OC=(0.6, False)), "E", "V", "V")
