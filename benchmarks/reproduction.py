@@ -302,12 +302,12 @@ def generated_files(results: Path = RESULTS) -> dict[Path, str]:
     return {path: replaced(path.read_text(), *MARKERS[path], bodies[path], path) for path in MARKERS}
 
 
-def collect(directory: Path) -> Path:
-    """Rebuilds the experiment's report where it ran and copies its small files to ``RESULTS``."""
+def collect(directory: Path, results: Path | None = None) -> Path:
+    """Rebuilds the experiment's report where it ran and copies its small files to ``results`` (``RESULTS``)."""
     if directory.name not in EXPERIMENTS:
         raise SystemExit(f"{directory}: not one of the reproduction's experiments {EXPERIMENTS}")
     build_report(directory)
-    return export_small_files(directory, RESULTS / directory.name)
+    return export_small_files(directory, (results or RESULTS) / directory.name)
 
 
 def run(storage: Path, names: list[str]) -> int:
@@ -324,13 +324,13 @@ def run(storage: Path, names: list[str]) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
-    runs = commands.add_parser("run", help="run or resume the experiments in turn, collecting each")
-    runs.add_argument("--storage", type=Path, default=REPO / "results")
-    runs.add_argument("--only", default=",".join(EXPERIMENTS), help="comma-separated experiment names")
-    collect = commands.add_parser("collect", help="rebuild experiments' reports and keep their small files")
-    collect.add_argument("experiments", nargs="+", type=Path, help="experiment directories (STORAGE/NAME)")
-    tables = commands.add_parser("tables", help="write the generated tables from the committed files")
-    tables.add_argument("--check", action="store_true", help="write nothing; exit 1 if a file would change")
+    run_parser = commands.add_parser("run", help="run or resume the experiments in turn, collecting each")
+    run_parser.add_argument("--storage", type=Path, default=REPO / "results")
+    run_parser.add_argument("--only", default=",".join(EXPERIMENTS), help="comma-separated experiment names")
+    collect_parser = commands.add_parser("collect", help="rebuild experiments' reports and keep their small files")
+    collect_parser.add_argument("experiments", nargs="+", type=Path, help="experiment directories (STORAGE/NAME)")
+    tables_parser = commands.add_parser("tables", help="write the generated tables from the committed files")
+    tables_parser.add_argument("--check", action="store_true", help="write nothing; exit 1 if a file would change")
     args = parser.parse_args(argv)
     if args.command == "run":
         unknown = set(args.only.split(",")) - set(EXPERIMENTS)

@@ -76,3 +76,17 @@ def test_the_verdict_says_where_soc_is_not_best():
     behind = verdict(rows_of(SOC=(0.5, False), OC=(0.6, False), PPO=(0.9, True)), "E", "V", "V")
     assert behind == "V: SOC (0.50) is not best; higher means: PPO (0.90), OC (0.60); PPO significantly best."
     assert "no complete run" in verdict(rows_of(OC=(0.6, False)), "E", "V", "V")
+
+
+def test_collect_keeps_the_small_files_and_refuses_other_experiments(tmp_path, monkeypatch):
+    ran = tmp_path / "results" / "reproduction_doorkey"
+    shutil.copytree(STUDY_DOORKEY, ran)
+    checkpoint = next((ran / "trials").iterdir()) / "checkpoint_000001"
+    checkpoint.mkdir()
+    monkeypatch.setattr(reproduction, "RESULTS", tmp_path / "committed")
+    assert reproduction.main(["collect", str(ran)]) == 0
+    copy = tmp_path / "committed" / "reproduction_doorkey"
+    assert (copy / "report.md").is_file() and (copy / "experiment_spec.json").is_file()
+    assert len(list(copy.glob("trials/*/result.json"))) == 3 and not list(copy.rglob("checkpoint_*"))
+    with pytest.raises(SystemExit, match="not one of the reproduction's experiments"):
+        reproduction.collect(tmp_path / "results" / "study_doorkey")
