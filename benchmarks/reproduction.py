@@ -310,15 +310,22 @@ def collect(directory: Path, results: Path | None = None) -> Path:
     return export_small_files(directory, (results or RESULTS) / directory.name)
 
 
-def run(storage: Path, names: list[str]) -> int:
-    """Runs (or resumes) each experiment in turn and collects it; the number of failed trials in all."""
-    errors = 0
+def run(storage: Path, names: list[str]) -> bool:
+    """Runs (or resumes) each experiment in turn and collects it; True when every one completed.
+
+    The chain stops at the first experiment left incomplete (a Ctrl-C, which Tune turns into an orderly
+    stop, or trials that failed past their retries), so that a rerun resumes it before starting the next.
+    """
     for name in names:
         path = REPO / "tune_configs" / f"{name}.yaml"
         resume = (storage / name / TUNER_STATE_FILE).exists()
-        errors += run_experiment(path, storage=storage, resume=resume).num_errors
+        groups = run_experiment(path, storage=storage, resume=resume).report.groups
         print(collect(storage / name), flush=True)
-    return errors
+        complete, planned = sum(len(g.complete) for g in groups), sum(g.n_planned for g in groups)
+        if complete < planned:
+            print(f"{name}: {complete}/{planned} trials complete; stopped here, rerun to resume", flush=True)
+            return False
+    return True
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -336,7 +343,7 @@ def main(argv: list[str] | None = None) -> int:
         unknown = set(args.only.split(",")) - set(EXPERIMENTS)
         if unknown:
             raise SystemExit(f"--only: {sorted(unknown)} not among {EXPERIMENTS}")
-        return 1 if run(args.storage.resolve(), args.only.split(",")) else 0
+        return 0 if run(args.storage.resolve(), args.only.split(",")) else 1
     if args.command == "collect":
         for directory in args.experiments:
             print(collect(directory))

@@ -11,6 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from soc_rllib.experiments import RunSummary, build_report
+
 SCRIPT = Path(__file__).parents[2] / "benchmarks" / "reproduction.py"
 _spec = importlib.util.spec_from_file_location("reproduction", SCRIPT)
 reproduction = importlib.util.module_from_spec(_spec)
@@ -90,3 +92,32 @@ def test_collect_keeps_the_small_files_and_refuses_other_experiments(tmp_path, m
     assert len(list(copy.glob("trials/*/result.json"))) == 3 and not list(copy.rglob("checkpoint_*"))
     with pytest.raises(SystemExit, match="not one of the reproduction's experiments"):
         reproduction.collect(tmp_path / "results" / "study_doorkey")
+
+
+def test_the_chain_stops_at_an_incomplete_experiment_and_resumes_it(tmp_path, monkeypatch):
+    calls = []
+
+    def fake_run_experiment(path, *, storage, resume):
+        name = Path(path).stem
+        calls.append((name, resume))
+        ran = Path(storage) / name
+        shutil.copytree(STUDY_DOORKEY, ran, dirs_exist_ok=True)
+        (ran / reproduction.TUNER_STATE_FILE).write_bytes(b"")
+        if name == "reproduction_multiroom" and len(calls) == 2:  # interrupted: one seed short of the budget
+            result = next((ran / "trials").glob("*/result.json"))
+            result.write_text("\n".join(result.read_text().splitlines()[:5]) + "\n")
+        return RunSummary(ran, 0, build_report(ran))
+
+    monkeypatch.setattr(reproduction, "run_experiment", fake_run_experiment)
+    monkeypatch.setattr(reproduction, "RESULTS", tmp_path / "committed")
+    names = ["reproduction_empty", "reproduction_multiroom", "reproduction_doorkey"]
+    assert not reproduction.run(tmp_path / "results", names)
+    assert calls == [("reproduction_empty", False), ("reproduction_multiroom", False)]
+    assert (tmp_path / "committed" / "reproduction_multiroom" / "report.md").is_file()
+    calls.append(("(a rerun)", None))
+    assert reproduction.run(tmp_path / "results", names)
+    assert calls[3:] == [
+        ("reproduction_empty", True),
+        ("reproduction_multiroom", True),
+        ("reproduction_doorkey", False),
+    ]
