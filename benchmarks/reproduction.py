@@ -167,6 +167,11 @@ def minigrid_tables(loaded: dict[str, Loaded | None]) -> list[str]:
         if experiment is None:
             lines += [f"`{name}` not run yet.", ""]
             continue
+        if experiment.n_complete < experiment.n_planned:
+            lines += [
+                f"Partial: {experiment.n_complete}/{experiment.n_planned} trials complete (see the status above).",
+                "",
+            ]
         lines += [
             (
                 "| row | V ours (n) | V thesis (n=10) | V ours vs thesis (Welch) | AUC ours, normalised "
@@ -179,7 +184,7 @@ def minigrid_tables(loaded: dict[str, Loaded | None]) -> list[str]:
             auc = experiment.rows.get((environment, algorithm, METRIC_AUC))
             raw = experiment.rows.get((environment, algorithm, METRIC_AUC_RAW))
             thesis = THESIS_TABLE_5_6.get((algorithm, environment))
-            n = f" ({v.n})" if v is not None and v.n else ""
+            n = f" ({v.n})" if v is not None and v.n >= 2 else ""
             lines.append(
                 f"| {algorithm} | {format_cell(v)}{n} | {_thesis_cell(thesis[0], 2) if thesis else '—'} "
                 f"| {against_thesis(v, thesis[0]) if thesis else '—'} | {format_cell(auc)} | {format_cell(raw, 0)} "
@@ -206,6 +211,11 @@ def bandits_and_reacher_tables(loaded: dict[str, Loaded | None]) -> list[str]:
         if experiment is None:
             lines += [f"`{name}` not run yet.", ""]
             continue
+        if experiment.n_complete < experiment.n_planned:
+            lines += [
+                f"Partial: {experiment.n_complete}/{experiment.n_planned} trials complete (see the status above).",
+                "",
+            ]
         lines += ["| environment | row | V (n) | AUC, normalised | AUC, raw |", "|---|---|---|---|---|"]
         environments = list(dict.fromkeys(environment for environment, _, _ in experiment.rows))
         for environment in environments:
@@ -213,7 +223,7 @@ def bandits_and_reacher_tables(loaded: dict[str, Loaded | None]) -> list[str]:
                 v = experiment.rows.get((environment, algorithm, METRIC_V))
                 auc = experiment.rows.get((environment, algorithm, METRIC_AUC))
                 raw = experiment.rows.get((environment, algorithm, METRIC_AUC_RAW))
-                n = f" ({v.n})" if v is not None and v.n else ""
+                n = f" ({v.n})" if v is not None and v.n >= 2 else ""
                 lines.append(
                     f"| {environment} | {algorithm} | {format_cell(v)}{n} | {format_cell(auc)} "
                     f"| {format_cell(raw, 0)} |"
