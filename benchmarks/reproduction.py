@@ -30,8 +30,8 @@ from soc_rllib.experiments import run_experiment
 from soc_rllib.experiments.metrics import ALPHA
 from soc_rllib.experiments.report import (
     METRIC_AUC,
-    METRIC_AUC_RAW,
     METRIC_V,
+    METRICS,
     MetricRow,
     build_report,
     export_small_files,
@@ -158,20 +158,32 @@ def soc_verdict(rows: dict[tuple[str, str, str], MetricRow], environment: str, m
     )
 
 
+def _heading(name: str, title: str, experiment: Loaded | None) -> list[str]:
+    """An experiment's section heading, with 'not run yet' or 'partial' where that is so."""
+    lines = [f"### {title}", ""]
+    if experiment is None:
+        return [*lines, f"`{name}` not run yet.", ""]
+    if experiment.n_complete < experiment.n_planned:
+        complete = f"{experiment.n_complete}/{experiment.n_planned}"
+        lines += [f"Partial: {complete} trials complete (see the status above).", ""]
+    return lines
+
+
+def _cells(experiment: Loaded, environment: str, algorithm: str) -> tuple[MetricRow | None, str, str, str]:
+    """(V's row, 'V (n)', normalised AUC, raw AUC) of one group, formatted as the report does."""
+    v, auc, raw = (experiment.rows.get((environment, algorithm, metric)) for metric in METRICS)
+    n = f" ({v.n})" if v is not None and v.n >= 2 else ""
+    return v, f"{format_cell(v)}{n}", format_cell(auc), format_cell(raw, 0)
+
+
 def minigrid_tables(loaded: dict[str, Loaded | None]) -> list[str]:
     """Per MiniGrid domain: every row's V and AUC, ours beside the thesis's, with the test of each V."""
     lines = []
     for name, environment in MINIGRID.items():
         experiment = loaded[name]
-        lines += [f"### {environment}", ""]
+        lines += _heading(name, environment, experiment)
         if experiment is None:
-            lines += [f"`{name}` not run yet.", ""]
             continue
-        if experiment.n_complete < experiment.n_planned:
-            lines += [
-                f"Partial: {experiment.n_complete}/{experiment.n_planned} trials complete (see the status above).",
-                "",
-            ]
         lines += [
             (
                 "| row | V ours (n) | V thesis (n=10) | V ours vs thesis (Welch) | AUC ours, normalised "
@@ -180,14 +192,11 @@ def minigrid_tables(loaded: dict[str, Loaded | None]) -> list[str]:
             "|---|---|---|---|---|---|---|",
         ]
         for algorithm in ROWS:
-            v = experiment.rows.get((environment, algorithm, METRIC_V))
-            auc = experiment.rows.get((environment, algorithm, METRIC_AUC))
-            raw = experiment.rows.get((environment, algorithm, METRIC_AUC_RAW))
+            v, v_cell, auc, raw = _cells(experiment, environment, algorithm)
             thesis = THESIS_TABLE_5_6.get((algorithm, environment))
-            n = f" ({v.n})" if v is not None and v.n >= 2 else ""
             lines.append(
-                f"| {algorithm} | {format_cell(v)}{n} | {_thesis_cell(thesis[0], 2) if thesis else '—'} "
-                f"| {against_thesis(v, thesis[0]) if thesis else '—'} | {format_cell(auc)} | {format_cell(raw, 0)} "
+                f"| {algorithm} | {v_cell} | {_thesis_cell(thesis[0], 2) if thesis else '—'} "
+                f"| {against_thesis(v, thesis[0]) if thesis else '—'} | {auc} | {raw} "
                 f"| {_thesis_cell(thesis[1], 0) if thesis else '—'} |"
             )
         lines += [
@@ -207,27 +216,15 @@ def bandits_and_reacher_tables(loaded: dict[str, Loaded | None]) -> list[str]:
         ("reproduction_reacher", "Sparse Reacher (Fig. 5-8)"),
     ):
         experiment = loaded[name]
-        lines += [f"### {title}", ""]
+        lines += _heading(name, title, experiment)
         if experiment is None:
-            lines += [f"`{name}` not run yet.", ""]
             continue
-        if experiment.n_complete < experiment.n_planned:
-            lines += [
-                f"Partial: {experiment.n_complete}/{experiment.n_planned} trials complete (see the status above).",
-                "",
-            ]
         lines += ["| environment | row | V (n) | AUC, normalised | AUC, raw |", "|---|---|---|---|---|"]
         environments = list(dict.fromkeys(environment for environment, _, _ in experiment.rows))
         for environment in environments:
             for algorithm in ("SOC", "OC"):
-                v = experiment.rows.get((environment, algorithm, METRIC_V))
-                auc = experiment.rows.get((environment, algorithm, METRIC_AUC))
-                raw = experiment.rows.get((environment, algorithm, METRIC_AUC_RAW))
-                n = f" ({v.n})" if v is not None and v.n >= 2 else ""
-                lines.append(
-                    f"| {environment} | {algorithm} | {format_cell(v)}{n} | {format_cell(auc)} "
-                    f"| {format_cell(raw, 0)} |"
-                )
+                _, v_cell, auc, raw = _cells(experiment, environment, algorithm)
+                lines.append(f"| {environment} | {algorithm} | {v_cell} | {auc} | {raw} |")
         lines.append("")
     return lines
 
