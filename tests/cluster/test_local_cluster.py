@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import socket
 import subprocess
 import sys
 import tempfile
@@ -30,12 +31,20 @@ def session_processes(state_dir: Path) -> list[str]:
     ]
 
 
+def free_port() -> int:
+    """A TCP port no one listens on now: the cluster's dashboard must not meet another Ray's 8265."""
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
 @pytest.fixture
 def local_cluster():
     """cluster/local.sh up, and down afterwards whatever happened; no process of it may survive."""
     # Short: Ray's socket paths under the temp dir must fit in 107 bytes.
     state_dir = Path(tempfile.mkdtemp(prefix="soc_cluster_", dir="/tmp"))
     env = {**os.environ, "SOC_RLLIB_CLUSTER_DIR": str(state_dir), "RAY": str(RAY)}
+    env.setdefault("SOC_RLLIB_DASHBOARD_PORT", str(free_port()))
     up = subprocess.run([str(LOCAL_SH), "up"], check=False, env=env, capture_output=True, text=True, timeout=180)
     try:
         assert up.returncode == 0, up.stderr + (state_dir / "head.log").read_text()
@@ -60,8 +69,7 @@ def test_ray_job_submit_runs_the_smoke_config_on_both_nodes(local_cluster, tmp_p
     assert status.returncode == 0 and status.stdout.count(" node_") == 2, status.stdout
 
     storage = tmp_path / "storage"  # one machine: every node sees this path
-    # local.sh's setting, so the test also runs beside another Ray whose dashboard holds 8265.
-    jobs_address = f"http://127.0.0.1:{os.environ.get('SOC_RLLIB_DASHBOARD_PORT', '8265')}"
+    jobs_address = f"http://127.0.0.1:{local_cluster['SOC_RLLIB_DASHBOARD_PORT']}"
     job = subprocess.run(
         [
             str(RAY), "job", "submit", "--address", jobs_address, "--working-dir", ".", "--",
