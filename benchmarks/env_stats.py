@@ -2,7 +2,11 @@
 
 The success rate of a uniformly random policy is the floor a learning curve
 must clear; it also motivates Sparse Reacher's default tolerance (see
-``soc_rllib/envs/sparse_reacher.py``). Writes ``benchmarks/results/envs.md``.
+``soc_rllib/envs/sparse_reacher.py``). For Moving Bandits two scripted policies
+bracket what learning can mean there: one that visits the goals nearest-first
+and ignores which one pays (the most a policy blind to the goal's identity can
+reach), and one that walks straight to the true goal. Writes
+``benchmarks/results/envs.md``.
 
     python benchmarks/env_stats.py [--episodes 500]
 """
@@ -49,6 +53,42 @@ def random_policy_stats(name: str, env_config: dict, episodes: int, seed: int = 
     }
 
 
+_TOWARDS_X = {True: 1, False: 2}  # +x, -x in MovingBanditsEnv's actions
+_TOWARDS_Y = {True: 3, False: 4}  # +y, -y
+
+
+def _step_towards(agent: np.ndarray, target: np.ndarray) -> int:
+    """The action that closes the larger of the two axis gaps to ``target``."""
+    gap = target - agent
+    return _TOWARDS_X[gap[0] > 0] if abs(gap[0]) >= abs(gap[1]) else _TOWARDS_Y[gap[1] > 0]
+
+
+def scripted_moving_bandits_return(num_goals: int, read_identity: bool, episodes: int, seed: int = 0) -> float:
+    """Mean return of a scripted policy that reads only the observation (agent, goals, one-hot true goal).
+
+    ``read_identity``: walk to the goal the one-hot marks; otherwise visit the goals nearest-first.
+    """
+    env = make_env(MOVING_BANDITS, {"num_goals": num_goals})
+    returns = []
+    for episode in range(episodes):
+        observation, _ = env.reset(seed=seed + episode)
+        goals = observation[2 : 2 + 2 * num_goals].reshape(num_goals, 2)
+        unvisited = list(range(num_goals))
+        target = int(np.argmax(observation[2 + 2 * num_goals :])) if read_identity else None
+        done, episode_return = False, 0.0
+        while not done:
+            agent = observation[:2]
+            reached = target is not None and np.linalg.norm(agent - goals[target]) <= env.unwrapped.goal_radius
+            if not read_identity and (target is None or reached):
+                target = min(unvisited, key=lambda goal: np.linalg.norm(agent - goals[goal]))
+                unvisited.remove(target)
+            observation, reward, terminated, truncated, _ = env.step(_step_towards(agent, goals[target]))
+            episode_return += reward
+            done = terminated or truncated
+        returns.append(episode_return)
+    return float(np.mean(returns))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=500)
@@ -65,6 +105,23 @@ def main() -> None:
             f"| {name} | `{env_config}` | {s['steps_per_s']:,.0f} | {s['success_rate']:.3f} | "
             f"{s['mean_return']:.3f} | {s['mean_length']:.1f} |"
         )
+        print(rows[-1], flush=True)
+    rows += [
+        "",
+        "## Moving Bandits: scripted policies",
+        "",
+        "Mean return (= success rate) of a policy that visits the goals nearest-first, blind to which one pays,",
+        "and of one that walks straight to the goal the observation marks; same episodes as above.",
+        "",
+        "| num_goals | uniformly random | goals nearest-first, identity ignored | straight to the true goal |",
+        "|---|---|---|---|",
+    ]
+    for num_goals in (2, 5, 25):
+        random_return = random_policy_stats(MOVING_BANDITS, {"num_goals": num_goals}, args.episodes)["mean_return"]
+        blind, oracle = (
+            scripted_moving_bandits_return(num_goals, read_identity, args.episodes) for read_identity in (False, True)
+        )
+        rows.append(f"| {num_goals} | {random_return:.3f} | {blind:.3f} | {oracle:.3f} |")
         print(rows[-1], flush=True)
     header = f"# Environment statistics\n\nUniformly random policy, {args.episodes} episodes per row, seeds 0..{args.episodes - 1}, one process.\n\n"
     args.out.parent.mkdir(parents=True, exist_ok=True)
