@@ -99,8 +99,11 @@ def main() -> None:
         "| env | env_config | steps/s (1 core) | random success rate | random mean return | mean length |",
         "|---|---|---|---|---|---|",
     ]
+    random_bandit_returns = {}
     for name, env_config in CASES:
         s = random_policy_stats(name, env_config, args.episodes)
+        if name == MOVING_BANDITS:
+            random_bandit_returns[env_config["num_goals"]] = s["mean_return"]
         rows.append(
             f"| {name} | `{env_config}` | {s['steps_per_s']:,.0f} | {s['success_rate']:.3f} | "
             f"{s['mean_return']:.3f} | {s['mean_length']:.1f} |"
@@ -116,8 +119,7 @@ def main() -> None:
         "| num_goals | uniformly random | goals nearest-first, identity ignored | straight to the true goal |",
         "|---|---|---|---|",
     ]
-    for num_goals in (2, 5, 25):
-        random_return = random_policy_stats(MOVING_BANDITS, {"num_goals": num_goals}, args.episodes)["mean_return"]
+    for num_goals, random_return in random_bandit_returns.items():
         blind, oracle = (
             scripted_moving_bandits_return(num_goals, read_identity, args.episodes) for read_identity in (False, True)
         )
