@@ -33,7 +33,7 @@ THESIS_MINIGRID = (
 # The env_config keys each env accepts; values are checked by the env itself.
 MINIGRID_CONFIG_KEYS = ("max_steps", "render_mode")
 _CONFIG_KEYS = {
-    MOVING_BANDITS: ("num_goals", "max_steps", "step_size", "goal_radius", "agent_start"),
+    MOVING_BANDITS: ("num_goals", "max_steps", "step_size", "goal_radius", "agent_start", "variant"),
     SPARSE_REACHER: ("tolerance", "max_steps", "render_mode"),
 }
 

@@ -159,6 +159,76 @@ def test_moving_bandits_starts_at_the_centre_as_the_thesis_implementation_unless
         MovingBanditsEnv(agent_start="corner")
 
 
+def _authors(num_goals: int = 2, **config) -> MovingBanditsEnv:
+    return MovingBanditsEnv(num_goals=num_goals, variant="authors", **config)
+
+
+@pytest.mark.parametrize("num_goals", [2, 5, 25])
+def test_authors_moving_bandits_observation_layout(num_goals):
+    """cradol's movement_bandits.py: agent, goals on a 175/400 circle around it, the index 0, 10 noise values."""
+    env = _authors(num_goals)
+    obs, info = env.reset(seed=4)
+    assert obs.shape == env.observation_space.shape == (2 + 2 * num_goals + 1 + 10,)
+    np.testing.assert_array_equal(obs[:2], [0.5, 0.5])
+    goals = obs[2 : 2 + 2 * num_goals].reshape(num_goals, 2)
+    np.testing.assert_allclose(np.linalg.norm(goals - 0.5, axis=1), 175 / 400, atol=1e-6)
+    assert obs[2 + 2 * num_goals] == 0.0 and info["true_goal"] == 0
+    noise = obs[-10:]
+    assert ((noise >= 0) & (noise < 1)).all() and len(set(noise.tolist())) == 10
+    for action in (1, 3, 0, 2, 4):  # the goals and the noise stay put within an episode; the agent moves
+        moved, *_ = env.step(action)
+        np.testing.assert_array_equal(moved[2:], obs[2:])
+    np.testing.assert_allclose(moved[:2], [0.5, 0.5], atol=1e-6)
+    next_episode, _ = env.reset()
+    assert not np.allclose(next_episode[2 : 2 + 2 * num_goals].reshape(num_goals, 2), goals)
+    assert not np.allclose(next_episode[-10:], noise)
+    np.testing.assert_array_equal(_authors(num_goals).reset(seed=4)[0], obs)
+
+
+@pytest.mark.parametrize("num_goals", [2, 5, 25])
+def test_authors_moving_bandits_passes_env_checker(num_goals):
+    _check_env_strictly(make_env(MOVING_BANDITS, {"num_goals": num_goals, "variant": "authors"}))
+
+
+def test_authors_moving_bandits_pays_at_goal_zero_only_and_strictly_inside_the_radius():
+    env = _authors(5)
+    env.reset(seed=0)
+    env._agent = env._goals[3].copy()
+    env._goals[0] = env._goals[3] + 0.3  # goal 0 far away: a spurious goal pays nothing
+    assert env.step(0)[1:4] == (0.0, False, False)
+    env._agent = env._goals[0] + np.array([0.125, 0.0])  # on the rim: not reached (their test is distance < 50)
+    assert env.step(0)[1:4] == (0.0, False, False)
+    env._agent = env._goals[0] + np.array([0.125 - 1e-9, 0.0])
+    assert env.step(0)[1:4] == (1.0, True, False)
+
+    env.reset(seed=1)
+    rewards, terminated, truncated = [], False, False
+    while not (terminated or truncated):
+        _, reward, terminated, truncated, info = env.step(_step_towards(env, env._goals[0]))
+        rewards.append(reward)
+    assert terminated and not truncated and rewards == [0.0] * (len(rewards) - 1) + [1.0]
+    assert len(rewards) <= 12  # about 0.44 / 0.05 steps along the two axes, less the radius
+    assert info["distance_to_true_goal"] < 0.125
+
+
+def test_authors_moving_bandits_has_no_border_and_truncates_at_the_step_limit():
+    env = _authors(2, max_steps=30)
+    env.reset(seed=2)
+    env._goals[0] = [0.5, 0.5 - 175 / 400]  # below the start: never on the way of +x
+    results = [env.step(1) for _ in range(30)]  # always +x: out past the unit square
+    assert [r[3] for r in results] == [False] * 29 + [True]
+    assert all(r[1] == 0.0 and not r[2] for r in results)
+    np.testing.assert_allclose(results[-1][0][0], 0.5 + 30 * 0.05, atol=1e-5)
+    assert env.observation_space.contains(results[-1][0])
+
+
+def test_authors_moving_bandits_refuses_a_random_start():
+    with pytest.raises(ValueError, match="variant 'authors' starts at the centre"):
+        _authors(agent_start="random")
+    with pytest.raises(ValueError, match="variant must be one of redrawn, authors"):
+        MovingBanditsEnv(variant="fixed")
+
+
 def _place_target_near_fingertip(env: SparseReacherEnv, offset: float) -> None:
     """Put the target ``offset`` away from the fingertip, with the arm at rest."""
     qpos, qvel = env.data.qpos.copy(), np.zeros_like(env.data.qvel)

@@ -179,6 +179,7 @@ EXPECTED_TRIALS = {
     "reproduction_doorkey.yaml": 5 * 1 * 3,
     "reproduction_moving_bandits.yaml": 2 * 3 * 3,
     "reproduction_reacher.yaml": 2 * 1 * 3,
+    "study_mb_variant.yaml": 2 * 3 * 2,
 }
 
 
