@@ -20,10 +20,11 @@ from pathlib import Path
 import numpy as np
 
 from soc_rllib.envs import MOVING_BANDITS, SPARSE_REACHER, THESIS_MINIGRID, make_env
+from soc_rllib.envs.moving_bandits import VARIANTS
 
 CASES = [
     *[(name, {}) for name in THESIS_MINIGRID],
-    *[(MOVING_BANDITS, {"num_goals": m}) for m in (2, 5, 25)],
+    *[(MOVING_BANDITS, {"num_goals": m, "variant": v}) for v in VARIANTS for m in (2, 5, 25)],
     (SPARSE_REACHER, {"tolerance": 0.03}),
     (SPARSE_REACHER, {"tolerance": 0.003}),
 ]
@@ -63,18 +64,26 @@ def _step_towards(agent: np.ndarray, target: np.ndarray) -> int:
     return _TOWARDS_X[gap[0] > 0] if abs(gap[0]) >= abs(gap[1]) else _TOWARDS_Y[gap[1] > 0]
 
 
-def scripted_moving_bandits_return(num_goals: int, read_identity: bool, episodes: int, seed: int = 0) -> float:
-    """Mean return of a scripted policy that reads only the observation (agent, goals, one-hot true goal).
+def _true_goal(observation: np.ndarray, num_goals: int, variant: str) -> int:
+    """The true goal as the observation gives it: the one-hot ("redrawn") or the scalar index ("authors")."""
+    marker = observation[2 + 2 * num_goals :]
+    return int(np.argmax(marker)) if variant == "redrawn" else round(float(marker[0]))
 
-    ``read_identity``: walk to the goal the one-hot marks; otherwise visit the goals nearest-first.
+
+def scripted_moving_bandits_return(
+    num_goals: int, read_identity: bool, episodes: int, seed: int = 0, variant: str = "redrawn"
+) -> float:
+    """Mean return of a scripted policy that reads only the observation (agent, goals, the true goal's mark).
+
+    ``read_identity``: walk to the goal the observation marks; otherwise visit the goals nearest-first.
     """
-    env = make_env(MOVING_BANDITS, {"num_goals": num_goals})
+    env = make_env(MOVING_BANDITS, {"num_goals": num_goals, "variant": variant})
     returns = []
     for episode in range(episodes):
         observation, _ = env.reset(seed=seed + episode)
         goals = observation[2 : 2 + 2 * num_goals].reshape(num_goals, 2)
         unvisited = list(range(num_goals))
-        target = int(np.argmax(observation[2 + 2 * num_goals :])) if read_identity else None
+        target = _true_goal(observation, num_goals, variant) if read_identity else None
         done, episode_return = False, 0.0
         while not done:
             agent = observation[:2]
@@ -103,7 +112,7 @@ def main() -> None:
     for name, env_config in CASES:
         s = random_policy_stats(name, env_config, args.episodes)
         if name == MOVING_BANDITS:
-            random_bandit_returns[env_config["num_goals"]] = s["mean_return"]
+            random_bandit_returns[env_config["variant"], env_config["num_goals"]] = s["mean_return"]
         rows.append(
             f"| {name} | `{env_config}` | {s['steps_per_s']:,.0f} | {s['success_rate']:.3f} | "
             f"{s['mean_return']:.3f} | {s['mean_length']:.1f} |"
@@ -116,14 +125,15 @@ def main() -> None:
         "Mean return (= success rate) of a policy that visits the goals nearest-first, blind to which one pays,",
         "and of one that walks straight to the goal the observation marks; same episodes as above.",
         "",
-        "| num_goals | uniformly random | goals nearest-first, identity ignored | straight to the true goal |",
-        "|---|---|---|---|",
+        "| variant | num_goals | uniformly random | goals nearest-first, identity ignored | straight to the true goal |",
+        "|---|---|---|---|---|",
     ]
-    for num_goals, random_return in random_bandit_returns.items():
+    for (variant, num_goals), random_return in random_bandit_returns.items():
         blind, oracle = (
-            scripted_moving_bandits_return(num_goals, read_identity, args.episodes) for read_identity in (False, True)
+            scripted_moving_bandits_return(num_goals, read_identity, args.episodes, variant=variant)
+            for read_identity in (False, True)
         )
-        rows.append(f"| {num_goals} | {random_return:.3f} | {blind:.3f} | {oracle:.3f} |")
+        rows.append(f"| {variant} | {num_goals} | {random_return:.3f} | {blind:.3f} | {oracle:.3f} |")
         print(rows[-1], flush=True)
     header = f"# Environment statistics\n\nUniformly random policy, {args.episodes} episodes per row, seeds 0..{args.episodes - 1}, one process.\n\n"
     args.out.parent.mkdir(parents=True, exist_ok=True)
