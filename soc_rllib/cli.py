@@ -24,7 +24,13 @@ def _analyze(args: argparse.Namespace) -> int:
 
     try:
         result = analyze(
-            args.checkpoint, args.env, episodes=args.episodes, out=args.out, seed=args.seed, explore=args.explore
+            args.checkpoint,
+            args.env,
+            episodes=args.episodes,
+            out=args.out,
+            seed=args.seed,
+            explore=args.explore,
+            env_config=_mapping_argument("--env-config", args.env_config),
         )
     except (FileNotFoundError, ValueError) as error:
         print(f"soc-rllib analyze: error: {error}", file=sys.stderr)
@@ -38,9 +44,28 @@ def _analyze(args: argparse.Namespace) -> int:
         f"option usage [{usage}], mean duration {stats['mean_duration_steps']:.2f} steps, "
         f"termination rate {stats['termination_rate']:.3f} per step"
     )
+    saliency = result["input_saliency"]
+    if saliency is not None:
+        shares = ", ".join(f"{name} {share:.2f}" for name, share in saliency["all_steps"]["share"].items())
+        print(f"policy input gradient share: {shares}")
     for path in [*result["figures"].values(), result["json"]]:
         print(path)
     return 0
+
+
+def _mapping_argument(flag: str, text: str | None) -> dict | None:
+    """A YAML mapping given on the command line; a ``ValueError`` naming ``flag`` otherwise."""
+    if text is None:
+        return None
+    import yaml
+
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        raise ValueError(f"{flag} is not valid YAML: {error}") from None
+    if not isinstance(value, dict):
+        raise ValueError(f"{flag} must be a YAML mapping such as '{{num_goals: 5}}', got {text!r}")  # noqa: TRY004 (a usage error)
+    return value
 
 
 def _tune(args: argparse.Namespace) -> int:
@@ -95,6 +120,9 @@ def build_parser() -> argparse.ArgumentParser:
     analyze.add_argument("--out", default="option_analysis", help="output directory (default ./option_analysis)")
     analyze.add_argument("--seed", type=int, default=0, help="env seed of the first episode (default 0)")
     analyze.add_argument("--explore", action="store_true", help="act as in training (sampled), not greedily")
+    analyze.add_argument(
+        "--env-config", help="the env's env_config as a YAML mapping, e.g. '{num_goals: 5, variant: authors}'"
+    )
     analyze.set_defaults(handler=_analyze)
     tune = commands.add_parser("tune", help="run an experiment file (tune_configs/*.yaml) with Ray Tune, then report")
     tune.add_argument("file", help="the experiment's YAML file (schema: tune_configs/README.md)")

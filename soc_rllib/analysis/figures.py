@@ -304,3 +304,33 @@ def statistics_figure(stats: dict[str, Any], num_options: int) -> Figure:
         ax.legend(fontsize=8)
     fig.suptitle("Option statistics")
     return fig
+
+
+# ---------------------------------------------------------------- input saliency
+
+
+def saliency_figure(saliency: dict[str, Any], num_options: int) -> Figure:
+    """Per part of the observation: its share of the policy's input gradient, all steps and per option."""
+    fig = agg_figure(figsize=(9, 4.5))
+    axes = fig.subplots(1, 2)
+    names = saliency["groups"]
+    rows = [("all steps", saliency["all_steps"], "black")] + [
+        (f"option {o}", s, categorical_color(o)) for o, s in enumerate(saliency["per_option"]) if s is not None
+    ]
+    width = 0.8 / len(rows)
+    x = np.arange(len(names))
+    for ax, key, label in (
+        (axes[0], "share", "share of the gradient mass"),
+        (axes[1], "per_feature", "per feature, relative to the mean feature"),
+    ):
+        for r, (row_label, summary, color) in enumerate(rows):
+            values = [summary[key][n] for n in names]
+            ax.bar(x + (r - (len(rows) - 1) / 2) * width, values, width, color=color, label=row_label)
+        ticks = [f"{n.replace('_', ' ')}\n({saliency['features_per_group'][n]})" for n in names]
+        ax.set_xticks(x, ticks, fontsize=8)
+        ax.set_ylabel(label)
+    axes[0].set_ylim(0, 1)
+    axes[1].axhline(1.0, color="grey", linestyle="--", linewidth=0.8)
+    axes[0].legend(fontsize=8)
+    fig.suptitle("What the intra-option policy reads: E_a |d log pi(a|s, option) / d x| (features per part)")
+    return fig

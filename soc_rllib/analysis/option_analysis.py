@@ -12,6 +12,7 @@ from soc_rllib.algorithms.soc.columns import BETA, BETA_FIRED, OPTION, OPTION_SW
 from soc_rllib.analysis import figures
 from soc_rllib.analysis.checkpoint import check_spaces, inspect_checkpoint, load_module
 from soc_rllib.analysis.rollout import action_distributions, run_episodes
+from soc_rllib.analysis.saliency import group_saliency, policy_input_saliency
 from soc_rllib.analysis.statistics import episode_segments, option_correlation, option_statistics
 
 JSON_FILE = "option_analysis.json"
@@ -19,6 +20,7 @@ TRAJECTORY_FIGURE = "option_trajectory.png"
 MECHANISM_FIGURE = "mechanism_selection.png"
 CORRELATION_FIGURE = "option_correlation.png"
 STATISTICS_FIGURE = "option_statistics.png"
+SALIENCY_FIGURE = "input_saliency.png"
 DPI = 120
 DURATION_DEFINITION = (
     "steps of one option call: a call starts when an option is picked (episode start or beta fired, "
@@ -42,8 +44,9 @@ def analyze(
     Runs ``episodes`` episodes in this process (no Ray) with the checkpoint's RLModule,
     greedy unless ``explore``, the env reset with seeds ``seed, seed + 1, ...``, and
     writes into ``out``: ``option_trajectory.png``, ``mechanism_selection.png`` (SOC
-    only), ``option_correlation.png``, ``option_statistics.png`` and
-    ``option_analysis.json`` with every number. Returns the JSON's content.
+    only), ``option_correlation.png``, ``option_statistics.png``,
+    ``input_saliency.png`` (envs with ``observation_groups``, discrete actions: see
+    ``saliency``) and ``option_analysis.json`` with every number. Returns the JSON's content.
 
     Raises:
         FileNotFoundError: ``checkpoint`` does not exist.
@@ -56,19 +59,27 @@ def analyze(
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
     info = inspect_checkpoint(checkpoint)
-    module, rollout = _roll_out(info, env, env_config, episodes, seed, explore, trajectory_episodes)
+    module, rollout, observation_groups = _roll_out(info, env, env_config, episodes, seed, explore, trajectory_episodes)
 
     num_options = module.num_options
     stats = option_statistics(rollout, num_options)
     segments = episode_segments(rollout, num_options)
     correlation = option_correlation(action_distributions(module, rollout), module.discrete)
     mechanisms = _mechanism_selection(module, info)
+    saliency = None
+    if observation_groups is not None and module.discrete:
+        saliency = group_saliency(
+            policy_input_saliency(module, rollout), rollout.obs, rollout.option, num_options, observation_groups
+        )
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written = _write_figures(
         out, rollout, num_options, segments, stats, correlation, mechanisms, env, trajectory_episodes
     )
+    if saliency is not None:
+        _save(figures.saliency_figure(saliency, num_options), out / SALIENCY_FIGURE)
+        written["input_saliency"] = SALIENCY_FIGURE
     result = {
         "checkpoint": str(info.path),
         "module_checkpoint": str(info.module_path),
@@ -83,6 +94,7 @@ def analyze(
         "duration_definition": DURATION_DEFINITION,
         "statistics": stats,
         "mechanism_selection": mechanisms,
+        "input_saliency": saliency,
         "option_correlation": correlation,
         "episode_details": [_episode_detail(rollout, index, segments[index]) for index in range(rollout.num_episodes)],
         "figures": {name: str(out / file) for name, file in written.items()},
@@ -93,7 +105,7 @@ def analyze(
 
 
 def _roll_out(info, env: str, env_config, episodes: int, seed: int, explore: bool, num_frames: int):
-    """(the checkpoint's module, its rollout) on a fresh ``env``, closed afterwards."""
+    """(the checkpoint's module, its rollout, the env's ``observation_groups`` or None) on a fresh ``env``."""
     from soc_rllib.envs import make_env
 
     environment = make_env(env, env_config)
@@ -111,7 +123,7 @@ def _roll_out(info, env: str, env_config, episodes: int, seed: int, explore: boo
         )
     finally:
         environment.close()
-    return module, rollout
+    return module, rollout, getattr(environment.unwrapped, "observation_groups", None)
 
 
 def _write_figures(

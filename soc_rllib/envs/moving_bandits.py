@@ -204,5 +204,26 @@ class MovingBanditsEnv(gym.Env):
             marker[self._true_goal] = 1.0
         return np.concatenate([self._agent, self._goals.ravel(), marker]).astype(np.float32)
 
+    def observation_groups(self, observation: np.ndarray) -> dict[str, np.ndarray]:
+        """The feature indices of each part of ``observation``: agent, true goal, other goals, mark, noise.
+
+        The true goal is read from the observation's mark, so this holds for any recorded step.
+        """
+        goals = 2 + np.arange(2 * self.num_goals).reshape(self.num_goals, 2)
+        mark_start = 2 + 2 * self.num_goals
+        if self.variant == "authors":
+            true_goal = round(float(observation[mark_start]))
+            marker, noise = np.array([mark_start]), mark_start + 1 + np.arange(AUTHORS_NOISE_FEATURES)
+        else:
+            marker = mark_start + np.arange(self.num_goals)
+            true_goal, noise = int(np.argmax(observation[marker])), np.array([], dtype=int)
+        groups = {
+            "agent": np.array([0, 1]),
+            "true_goal": goals[true_goal],
+            "other_goals": np.delete(goals, true_goal, axis=0).ravel(),
+            "mark": marker,
+        }
+        return {**groups, "noise": noise} if len(noise) else groups
+
     def _info(self) -> dict[str, Any]:
         return {"true_goal": self._true_goal, "distance_to_true_goal": self._distance_to_true_goal()}
