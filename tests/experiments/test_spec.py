@@ -180,6 +180,7 @@ EXPECTED_TRIALS = {
     "reproduction_moving_bandits.yaml": 2 * 3 * 3,
     "reproduction_reacher.yaml": 2 * 1 * 3,
     "study_mb_variant.yaml": 2 * 3 * 2,
+    "study_mb_screen.yaml": 8 * 1 * 2,
 }
 
 
