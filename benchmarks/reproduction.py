@@ -40,8 +40,8 @@ from soc_rllib.experiments.report import (
     metric_rows,
     summarise,
 )
+from soc_rllib.experiments.report.tables import evaluation_mode
 from soc_rllib.experiments.runner import TUNER_STATE_FILE
-from soc_rllib.experiments.spec import evaluation_mode
 
 REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / "benchmarks" / "results" / "reproduction"

@@ -38,8 +38,8 @@ from soc_rllib.algorithms.ppo_lstm.ppo_lstm import MINIGRID_PPO_TRAINING
 from soc_rllib.experiments import load_spec, run_experiment
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.report import load_experiment
-from soc_rllib.experiments.spec import build_algorithm_config
 from soc_rllib.experiments.storage import safe_label
+from soc_rllib.experiments.trial_config import build_algorithm_config
 
 REPO = Path(__file__).resolve().parents[1]
 SPEC = REPO / "tune_configs" / "time_to_solve.yaml"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -72,6 +73,10 @@ def _tune(args: argparse.Namespace) -> int:
     """Runs (or, with --dry-run, plans) an experiment file; errors in the file stop it before Ray starts."""
     from soc_rllib.experiments import SpecError, load_spec, plan, run_experiment
 
+    # Ray's workers on this machine import from the working directory; so does this process, so that an
+    # environment's `modules` from the user's project import here as they will there.
+    if os.getcwd() not in sys.path:
+        sys.path.insert(0, os.getcwd())
     try:
         if args.dry_run:
             print(plan(load_spec(args.file, smoke=args.smoke)))
@@ -103,10 +108,26 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _schema(args: argparse.Namespace) -> int:
+    """The experiment file's JSON Schema, for editors and validators."""
+    import json
+
+    from soc_rllib.experiments import json_schema
+
+    print(json.dumps(json_schema(), indent=2))
+    return 0
+
+
+DESCRIPTION = (
+    "State-Abstracted Option-Critic (SOC), OC and their baselines on Ray RLlib: run experiment files with Tune, "
+    "report their V and AUC, analyse a checkpoint's options."
+)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from soc_rllib.experiments.runner import DEFAULT_VERBOSE, VERBOSE_LEVELS
 
-    parser = argparse.ArgumentParser(prog="soc-rllib", description=__doc__)
+    parser = argparse.ArgumentParser(prog="soc-rllib", description=DESCRIPTION)
     commands = parser.add_subparsers(dest="command", required=True)
     envs = commands.add_parser("envs", help="list the registered environment names and their spaces")
     envs.add_argument("--all", action="store_true", help="every MiniGrid id too, not only the thesis domains")
@@ -124,6 +145,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--env-config", help="the env's env_config as a YAML mapping, e.g. '{num_goals: 5, variant: authors}'"
     )
     analyze.set_defaults(handler=_analyze)
+    schema = commands.add_parser("schema", help="print the JSON Schema of experiment files (tune_configs/*.yaml)")
+    schema.set_defaults(handler=_schema)
     tune = commands.add_parser("tune", help="run an experiment file (tune_configs/*.yaml) with Ray Tune, then report")
     tune.add_argument("file", help="the experiment's YAML file (schema: tune_configs/README.md)")
     tune.add_argument("--smoke", action="store_true", help="a few-minute version: the file's smoke: section")

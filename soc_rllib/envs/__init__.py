@@ -9,9 +9,13 @@ from soc_rllib.envs.registry import (
     allowed_config_keys,
     check_env_config,
     check_env_name,
+    check_spaces,
     env_names,
+    import_modules,
+    is_ours,
     make_env,
     register_all,
+    register_user_env,
 )
 from soc_rllib.envs.sparse_reacher import SparseReacherEnv
 
@@ -26,8 +30,12 @@ __all__ = [
     "allowed_config_keys",
     "check_env_config",
     "check_env_name",
+    "check_spaces",
     "env_names",
+    "import_modules",
+    "is_ours",
     "make_env",
     "make_minigrid",
     "register_all",
+    "register_user_env",
 ]

@@ -4,15 +4,23 @@ gymnasium's registry lives in one process, so an id registered there is
 unknown to a Ray worker that has not imported this package. Ray's own env
 registry is stored in the cluster (GCS) and read by every worker, so each name
 is registered there too: ``import soc_rllib`` in the driver is enough.
+
+Beyond the thesis's domains, any gymnasium id works, and so does a
+``MODULE:CLASS`` entry point; ``modules`` names what to import first (a user's
+package that registers its envs with gymnasium). :func:`register_user_env`
+puts such an env into Ray's registry with a creator that does the imports in
+whichever process builds it, so remote EnvRunners and cluster nodes find it too.
 """
 
 from __future__ import annotations
 
 import functools
-from collections.abc import Mapping
+import importlib
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 from ray.tune.registry import register_env
 
 from soc_rllib.envs.minigrid import PREFIX as MINIGRID_PREFIX
@@ -44,26 +52,63 @@ def env_names() -> list[str]:
     return [*THESIS_MINIGRID, MOVING_BANDITS, SPARSE_REACHER, *others]
 
 
-def check_env_name(name: str) -> None:
-    """Raise ``ValueError`` naming the allowed envs when ``name`` is not one of ours."""
-    if name in _CONFIG_KEYS or (name.startswith(MINIGRID_PREFIX) and name in gym.registry):
+def is_ours(name: str) -> bool:
+    """One of this package's names: a thesis domain, Moving Bandits, Sparse Reacher or a MiniGrid id."""
+    return name in _CONFIG_KEYS or (name.startswith(MINIGRID_PREFIX) and name in gym.registry)
+
+
+def import_modules(modules: Sequence[str]) -> None:
+    """Imports ``modules`` (a user's env package registering its ids); a ``ValueError`` naming a failed one."""
+    for module in modules:
+        try:
+            importlib.import_module(module)
+        except ImportError as error:
+            raise ValueError(f"cannot import module {module!r}: {error}") from error
+
+
+def _entry_point(name: str):
+    """The class (or factory) of a ``MODULE:CLASS`` name."""
+    module, _, attribute = name.partition(":")
+    import_modules([module])
+    try:
+        return getattr(importlib.import_module(module), attribute)
+    except AttributeError as error:
+        raise ValueError(f"module {module!r} has no {attribute!r} (from the entry point {name!r})") from error
+
+
+def check_env_name(name: str, modules: Sequence[str] = ()) -> None:
+    """Raise ``ValueError`` naming the allowed envs when ``name`` is neither ours nor gymnasium's nor an entry point.
+
+    ``modules`` are imported first, so that an id they register counts.
+    """
+    if is_ours(name):
+        return
+    import_modules(modules)
+    if ":" in name:
+        _entry_point(name)
+        return
+    if name in gym.registry:
         return
     raise ValueError(
-        f"unknown environment {name!r}; allowed: {', '.join([*THESIS_MINIGRID, MOVING_BANDITS, SPARSE_REACHER])} "
-        f"or any other MiniGrid id ({MINIGRID_PREFIX}...; `soc-rllib envs` lists them)"
+        f"unknown environment {name!r}; allowed: {', '.join([*THESIS_MINIGRID, MOVING_BANDITS, SPARSE_REACHER])}, "
+        f"any other MiniGrid id ({MINIGRID_PREFIX}...; `soc-rllib envs` lists them), any gymnasium id (one that "
+        "a module of `modules` registers included) or a MODULE:CLASS entry point"
     )
 
 
-def allowed_config_keys(name: str) -> tuple[str, ...]:
-    """The ``env_config`` keys that env ``name`` accepts."""
-    check_env_name(name)
+def allowed_config_keys(name: str) -> tuple[str, ...] | None:
+    """The ``env_config`` keys that env ``name`` accepts; None for a user's env (it checks its own)."""
+    if not is_ours(name):
+        return None
     return MINIGRID_CONFIG_KEYS if name.startswith(MINIGRID_PREFIX) else _CONFIG_KEYS[name]
 
 
 def check_env_config(name: str, env_config: Mapping[str, Any] | None) -> dict[str, Any]:
-    """Reject unknown ``env_config`` keys and a bad ``max_steps`` with a ``ValueError`` naming them."""
-    allowed = allowed_config_keys(name)
+    """Reject unknown ``env_config`` keys and a bad ``max_steps`` of our envs with a ``ValueError`` naming them."""
     config = dict(env_config or {})
+    allowed = allowed_config_keys(name)
+    if allowed is None:
+        return config
     unknown = sorted(set(config) - set(allowed))
     if unknown:
         raise ValueError(f"unknown env_config key {unknown[0]!r} for {name}; allowed keys: {', '.join(allowed)}")
@@ -73,15 +118,42 @@ def check_env_config(name: str, env_config: Mapping[str, Any] | None) -> dict[st
     return config
 
 
-def make_env(name: str, env_config: Mapping[str, Any] | None = None) -> gym.Env:
-    """Build env ``name`` from its ``env_config`` (an RLlib ``EnvContext`` or a dict)."""
+def make_env(name: str, env_config: Mapping[str, Any] | None = None, modules: Sequence[str] = ()) -> gym.Env:
+    """Build env ``name`` from its ``env_config`` (an RLlib ``EnvContext`` or a dict), ``modules`` imported first."""
     config = check_env_config(name, env_config)
+    if not is_ours(name):
+        check_env_name(name, modules)
+        return _entry_point(name)(**config) if ":" in name else gym.make(name, **config)
     if name.startswith(MINIGRID_PREFIX):
         return make_minigrid(name, **config)
     if name == SPARSE_REACHER:
         max_steps = config.pop("max_steps", SPARSE_REACHER_MAX_STEPS)
         return gym.make(name, max_episode_steps=max_steps, **config)
     return gym.make(name, **config)
+
+
+def check_spaces(env: gym.Env, name: str) -> None:
+    """A ``ValueError`` naming the space when SOC and the baselines cannot take ``env``'s spaces."""
+    observation, action = env.observation_space, env.action_space
+    image = isinstance(observation, gym.spaces.Box) and len(observation.shape) == 3 and observation.dtype == np.uint8
+    vector = isinstance(observation, gym.spaces.Box) and len(observation.shape) == 1
+    if not (image or vector):
+        raise ValueError(
+            f"{name}'s observation space {observation} is not supported: give a flat vector Box (n,) or a uint8 "
+            "image Box (H, W, C), e.g. through gymnasium.wrappers.FlattenObservation"
+        )
+    if not (isinstance(action, gym.spaces.Discrete) or (isinstance(action, gym.spaces.Box) and len(action.shape) == 1)):
+        raise ValueError(f"{name}'s action space {action} is not supported: give Discrete(n) or a 1-D Box")
+
+
+def _create(name: str, modules: tuple[str, ...], env_config) -> gym.Env:
+    return make_env(name, env_config, modules)
+
+
+def register_user_env(name: str, modules: Sequence[str] = ()) -> None:
+    """Registers a user's env with Ray under ``name``; its creator imports ``modules`` where it runs."""
+    if not is_ours(name):
+        register_env(name, functools.partial(_create, name, tuple(modules)))
 
 
 def _register_gymnasium_ids() -> None:

@@ -3,7 +3,9 @@
 from soc_rllib.experiments.planning import plan
 from soc_rllib.experiments.report import build_report
 from soc_rllib.experiments.runner import RunSummary, run_experiment
-from soc_rllib.experiments.spec import ExperimentSpec, SpecError, Trial, load_spec, parse_spec
+from soc_rllib.experiments.schema import json_schema
+from soc_rllib.experiments.spec import ExperimentSpec, SpecError, load_spec, parse_spec
+from soc_rllib.experiments.trials import Trial
 
 __all__ = [
     "ExperimentSpec",
@@ -11,6 +13,7 @@ __all__ = [
     "SpecError",
     "Trial",
     "build_report",
+    "json_schema",
     "load_spec",
     "parse_spec",
     "plan",

@@ -15,7 +15,11 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping
 
-from soc_rllib.experiments.spec import ExperimentSpec, Trial, build_algorithm_config, evaluation_mode
+from soc_rllib.algorithms.presets import PRESETS, preset
+from soc_rllib.experiments.report.tables import evaluation_mode
+from soc_rllib.experiments.spec import ExperimentSpec
+from soc_rllib.experiments.trial_config import build_algorithm_config
+from soc_rllib.experiments.trials import Trial
 
 THROUGHPUT_SOURCE = "benchmarks/results/throughput.md"
 MEASURED_ENV_STEPS_PER_S: Mapping[str, float] = {
@@ -40,6 +44,21 @@ THROUGHPUT_ROW: Mapping[str, str] = {
     "PPO-MiniGrid": "PPO-LSTM-MiniGrid",
 }
 """The measured row each algorithm name of an experiment file is estimated with."""
+
+
+PRESET_KEYS = tuple(sorted({key for name in PRESETS for key in preset(name)} - {"env"}))
+"""The settings a thesis preset sets: what the plan prints of a trial that runs without one."""
+
+
+def settings_without_preset(spec: ExperimentSpec) -> list[str]:
+    """One line per row of trials with no preset: the values of ``PRESET_KEYS`` it runs with (defaults, overrides)."""
+    lines = {}
+    for trial in spec.trials:
+        if trial.preset is None and trial.algorithm not in lines:
+            config = build_algorithm_config(trial, resources=spec.resources, eval_episodes=spec.eval_episodes)
+            values = " ".join(f"{key}={getattr(config, key)!r}" for key in PRESET_KEYS if hasattr(config, key))
+            lines[trial.algorithm] = f"    {trial.algorithm}: {values}"
+    return list(lines.values())
 
 
 def trial_cpus(spec: ExperimentSpec, trial: Trial) -> float:
@@ -103,6 +122,9 @@ def plan(spec: ExperimentSpec, cpus: int | None = None) -> str:
         f"  environments: {', '.join(environments)}",
         f"  trials at once: {at_once} (up to {per_trial:g} CPUs per trial, {cpus} CPUs on this machine{cap})",
     ]
+    unpreset = settings_without_preset(spec)
+    if unpreset:
+        lines += ["  without a preset, the library's defaults (and the file's training settings):", *unpreset]
     if at_once:
         rates = ", ".join(
             f"{name} {MEASURED_ENV_STEPS_PER_S[THROUGHPUT_ROW[name]]:g}"

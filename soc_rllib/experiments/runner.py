@@ -25,15 +25,10 @@ from ray import tune
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.planning import plan
 from soc_rllib.experiments.report import SPEC_FILE, build_report
-from soc_rllib.experiments.spec import (
-    ExperimentSpec,
-    SpecError,
-    Trial,
-    build_algorithm_config,
-    load_spec,
-    trial_key_of,
-)
+from soc_rllib.experiments.spec import ExperimentSpec, SpecError, load_spec
 from soc_rllib.experiments.storage import display, exists, is_uri, join, read_text, resolve, safe_label, write_text
+from soc_rllib.experiments.trial_config import build_algorithm_config
+from soc_rllib.experiments.trials import Trial, trial_key_of
 
 RUNNER_STATE_FILE = "runner_state.json"
 TUNER_STATE_FILE = "tuner.pkl"

@@ -10,7 +10,7 @@ from ray.rllib.core import DEFAULT_MODULE_ID
 from soc_rllib import PPOLSTMConfig, PPOLSTMMiniGridConfig, SACRecurrent, SACRecurrentConfig
 from soc_rllib.algorithms.presets import DEPARTURES, PRESETS
 from soc_rllib.experiments import parse_spec
-from soc_rllib.experiments.spec import build_algorithm_config
+from soc_rllib.experiments.trial_config import build_algorithm_config
 
 
 def test_recurrent_sac_is_soc_with_one_option_and_no_state_abstraction():

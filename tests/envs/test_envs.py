@@ -15,7 +15,9 @@ from soc_rllib.envs import (
     THESIS_MINIGRID,
     MovingBanditsEnv,
     SparseReacherEnv,
+    allowed_config_keys,
     check_env_name,
+    check_spaces,
     env_names,
     make_env,
 )
@@ -285,7 +287,7 @@ def test_bad_env_config_raises_value_error_naming_the_key(name, env_config, expe
         make_env(name, env_config)
 
 
-@pytest.mark.parametrize("name", ["CartPole-v1", "MiniGrid-DoesNotExist-v0", "MovingBandit-v0"])
+@pytest.mark.parametrize("name", ["CartPol-v1", "MiniGrid-DoesNotExist-v0", "MovingBandit-v0"])
 def test_unknown_env_name_raises_value_error_listing_allowed_names(name):
     with pytest.raises(ValueError, match=rf"unknown environment '{name}'; allowed: MiniGrid-Empty-Random-6x6-v0"):
         check_env_name(name)
@@ -298,3 +300,38 @@ def test_gym_make_works_after_import():
     assert env.observation_space.shape == (17,)
     env = gym.make(SPARSE_REACHER)
     assert env.spec.max_episode_steps == 50
+
+
+def test_a_gymnasium_id_and_a_users_env_build_with_their_own_env_config():
+    cartpole = make_env("CartPole-v1")
+    assert cartpole.action_space == gym.spaces.Discrete(2)
+    check_spaces(cartpole, "CartPole-v1")
+    with pytest.raises(ValueError, match="unknown environment 'Corridor-v0'"):
+        check_env_name("Corridor-v0")  # gymnasium knows it only once its module is imported
+    corridor = make_env("Corridor-v0", {"length": 6}, modules=["corridor_env"])
+    assert corridor.observation_space.shape == (6,)
+    by_class = make_env("corridor_env:CorridorEnv", {"length": 3})
+    assert by_class.observation_space.shape == (3,) and allowed_config_keys("corridor_env:CorridorEnv") is None
+
+
+@pytest.mark.parametrize(
+    "name, modules, expected",
+    [
+        ("Corridor-v0", ["no_such_module"], "cannot import module 'no_such_module': No module named"),
+        ("no_such_module:Env", [], "cannot import module 'no_such_module'"),
+        ("corridor_env:Nothing", [], "module 'corridor_env' has no 'Nothing'"),
+    ],
+)
+def test_unimportable_modules_and_entry_points_are_named(name, modules, expected):
+    with pytest.raises(ValueError, match=expected):
+        check_env_name(name, modules)
+
+
+def test_spaces_the_networks_cannot_take_are_refused_naming_the_space():
+    env = make_env("corridor_env:DictObservationEnv")
+    with pytest.raises(ValueError, match=r"observation space Dict\('cell': Box.*is not supported.*FlattenObservation"):
+        check_spaces(env, "corridor_env:DictObservationEnv")
+    cartpole = make_env("CartPole-v1")
+    cartpole.action_space = gym.spaces.MultiDiscrete([2, 3])
+    with pytest.raises(ValueError, match=r"action space MultiDiscrete\(\[2 3\]\) is not supported"):
+        check_spaces(cartpole, "CartPole-v1")

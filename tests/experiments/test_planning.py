@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from soc_rllib.experiments import parse_spec, plan
+from soc_rllib.experiments.algorithm_registry import ALGORITHMS
 from soc_rllib.experiments.planning import (
     MEASURED_ENV_STEPS_PER_S,
     THROUGHPUT_ROW,
@@ -16,7 +17,6 @@ from soc_rllib.experiments.planning import (
     format_duration,
     trials_at_once,
 )
-from soc_rllib.experiments.spec import ALGORITHMS
 
 REPO = Path(__file__).resolve().parents[2]
 

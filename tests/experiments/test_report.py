@@ -21,8 +21,8 @@ from soc_rllib.experiments.report import (
     format_table,
     load_experiment,
 )
-from soc_rllib.experiments.spec import trial_key
 from soc_rllib.experiments.storage import safe_label
+from soc_rllib.experiments.trials import trial_key
 
 BUDGET = 2000
 ENV_A = "MovingBandits-v0 num_goals=2"

@@ -23,7 +23,7 @@ from soc_rllib.experiments import SpecError, build_report, load_spec, run_experi
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.report import TRIALS_FILE, load_experiment
 from soc_rllib.experiments.runner import TUNER_STATE_FILE, write_spec
-from soc_rllib.experiments.spec import build_algorithm_config
+from soc_rllib.experiments.trial_config import build_algorithm_config
 
 BUDGET = 2000
 # Four short trials, one at a time, so that an interruption finds some finished and some not.

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from soc_rllib.experiments import SpecError, load_spec, parse_spec
-from soc_rllib.experiments.spec import build_algorithm_config
+from soc_rllib.experiments.trial_config import build_algorithm_config
 
 TUNE_CONFIGS = Path(__file__).parents[2] / "tune_configs"
 THESIS_FILES = sorted(TUNE_CONFIGS.glob("*.yaml"))
@@ -181,6 +181,7 @@ EXPECTED_TRIALS = {
     "reproduction_reacher.yaml": 2 * 1 * 3,
     "study_mb_variant.yaml": 2 * 3 * 2,
     "study_mb_screen.yaml": 8 * 1 * 2,
+    "cartpole.yaml": 3 * 1 * 3,
 }
 
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments import storage
-from soc_rllib.experiments.spec import algorithm_label, trial_key_of
+from soc_rllib.experiments.trials import algorithm_label, trial_key_of
 
 SPEC_FILE = "experiment_spec.json"
 PARAMS_FILE = "params.json"

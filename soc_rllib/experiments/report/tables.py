@@ -21,7 +21,14 @@ from soc_rllib.experiments.report.summary import (
     run_metric,
     unique_in_order,
 )
-from soc_rllib.experiments.spec import evaluation_mode
+
+
+def evaluation_mode(explore: bool | None) -> str:
+    """How the evaluation episodes acted: ``evaluation.explore`` of the experiment file."""
+    if explore is None:
+        return "mode not recorded (an experiment written before evaluation.explore existed: sampled)"
+    return "sampled actions, options and terminations, as in training" if explore else "greedy (explore=False)"
+
 
 MARKDOWN_FILE = "report.md"
 CSV_FILE = "report.csv"

@@ -1,0 +1,48 @@
+"""The RLlib config of one planned trial: preset, environment, overrides, resources, seed, evaluation."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from soc_rllib.algorithms.soc.soc import SOCConfig
+from soc_rllib.envs import register_user_env
+from soc_rllib.experiments.algorithm_registry import ALGORITHMS
+from soc_rllib.experiments.trials import Trial
+
+EVALUATE_ONLY_WHEN_ASKED = 10**9
+"""An evaluation interval no trial reaches: the runner calls ``evaluate()`` itself every interval of env steps."""
+
+
+def build_algorithm_config(
+    trial: Trial,
+    *,
+    resources: Mapping[str, int],
+    eval_episodes: int,
+    eval_explore: bool = True,
+    sampled: Mapping[str, Any] | None = None,
+    checkpoint_replay_buffer: bool | None = None,
+):
+    """The trial's config; a user's env is registered with Ray first, so that every EnvRunner can build it."""
+    config_class, fixed = ALGORITHMS[trial.algorithm_name]
+    config = config_class.from_preset(trial.preset) if trial.preset else config_class()
+    register_user_env(trial.env, trial.env_modules)
+    config.environment(trial.env, env_config=dict(trial.env_config))
+    config.training(**{**fixed, **trial.training, **(sampled or {})})
+    if checkpoint_replay_buffer is not None and isinstance(config, SOCConfig):  # on-policy ones keep no buffer
+        config.training(store_buffer_in_checkpoints=checkpoint_replay_buffer)
+    if resources:
+        config.env_runners(**resources)
+    config.debugging(seed=trial.seed)
+    # A crashed EnvRunner is replaced; a crashed trial is retried by Tune from its checkpoint.
+    config.fault_tolerance(restart_failed_env_runners=True)
+    # A non-zero interval is what makes RLlib build the (local) evaluation EnvRunner.
+    config.evaluation(
+        evaluation_interval=EVALUATE_ONLY_WHEN_ASKED,
+        evaluation_duration=eval_episodes,
+        evaluation_duration_unit="episodes",
+        evaluation_num_env_runners=0,
+        # explore=True samples actions (and SOC's options and beta) as in training; False acts greedily.
+        evaluation_config={"explore": eval_explore},
+    )
+    return config
