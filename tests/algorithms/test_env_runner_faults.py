@@ -82,3 +82,29 @@ def test_without_restarts_a_dead_env_runner_fails_train_instead_of_hanging(ray_s
             train_within(algo, TRAIN_TIMEOUT_S)
     finally:
         algo.stop()
+
+
+def test_with_the_restart_limit_used_up_train_raises_after_the_restore_timeout(ray_session):
+    """A dead EnvRunner that Ray may not restart (limit 0) ends train() with the cause, not an endless empty loop."""
+    config = fast_config().env_runners(num_env_runners=1, num_envs_per_env_runner=2)
+    config.fault_tolerance(
+        restart_failed_env_runners=True, max_num_env_runner_restarts=0, env_runner_restore_timeout_s=5
+    )
+    algo = config.build_algo()
+    try:
+        algo.train()
+        (pid,) = env_runner_pids(algo)
+        os.kill(pid, signal.SIGKILL)
+        start = time.monotonic()
+        with pytest.raises(
+            RuntimeError, match=r"restored none within env_runner_restore_timeout_s=5 s.*max_num_env_runner_restarts=0"
+        ):
+            train_within(algo, TRAIN_TIMEOUT_S)
+        assert time.monotonic() - start >= 5  # it waited for a restore before giving up
+    finally:
+        algo.stop()
+
+
+def test_the_restore_timeout_must_be_positive():
+    with pytest.raises(ValueError, match="env_runner_restore_timeout_s"):
+        fast_config().fault_tolerance(env_runner_restore_timeout_s=0).validate()

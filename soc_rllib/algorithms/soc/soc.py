@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import logging
 import numbers
+import time
 from typing import Any
 
 import numpy as np
@@ -175,6 +176,8 @@ class SOCConfig(AlgorithmConfig):
         # (see SOC._sample_episodes); vectorised envs amortise its acting forward pass.
         self.num_env_runners = 1
         self.num_envs_per_env_runner = 8
+        # How long train() waits for Ray to restore a failed remote EnvRunner before it raises.
+        self.env_runner_restore_timeout_s = 300.0
 
     @classmethod
     def from_preset(cls, name: str) -> SOCConfig:
@@ -324,6 +327,21 @@ class SOCConfig(AlgorithmConfig):
             self.replay_buffer_config = {**self.replay_buffer_config, **replay_buffer_config}
         return self
 
+    @override(AlgorithmConfig)
+    def fault_tolerance(self, *, env_runner_restore_timeout_s: float = NotProvided, **kwargs) -> SOCConfig:
+        """RLlib's fault-tolerance settings, and how long SOC waits for a lost EnvRunner.
+
+        Args:
+            env_runner_restore_timeout_s: when every remote EnvRunner has failed,
+                ``train()`` waits this long for Ray to restore one (``restart_failed_env_runners``),
+                then raises instead of sampling nothing for ever (a restart limit,
+                ``max_num_env_runner_restarts``, used up leaves them dead).
+        """
+        super().fault_tolerance(**kwargs)
+        if env_runner_restore_timeout_s is not NotProvided:
+            self.env_runner_restore_timeout_s = env_runner_restore_timeout_s
+        return self
+
     def component_lr(self, component: str) -> float:
         """Learning rate of ``component`` ("actor", "critic", "termination" or "alpha")."""
         specific = getattr(self, f"{component}_lr")
@@ -365,6 +383,7 @@ class SOCConfig(AlgorithmConfig):
         check_number(self, "alpha", low=0)
         check_number(self, "td_lambda", low=0, high=1)
         check_number(self, "replay_ratio", low=0, low_open=True)
+        check_number(self, "env_runner_restore_timeout_s", low=0, low_open=True)
         check_number(self, "termination_margin")
         check_number(self, "termination_bias_init", none="keep PyTorch's initialisation")
         if self.target_entropy is not None:
@@ -441,6 +460,8 @@ class SOCConfig(AlgorithmConfig):
 
 
 SAMPLE_TAG = "soc_sample"
+RESTORE_POLL_S = 0.5
+"""Pause between two looks for a restored EnvRunner, so that waiting for one does not spin a core."""
 
 
 def train_batch(sequences: dict[str, Any]) -> MultiAgentBatch:
@@ -471,6 +492,7 @@ class SOC(Algorithm):
     def setup(self, config: SOCConfig) -> None:
         super().setup(config)
         self._updates_owed = 0.0
+        self._env_runners_lost_since: float | None = None
         self._transitions_trained = 0
         self._option_counts_iteration = -1
         self._option_counts = OptionCounts.zeros(config.num_options)
@@ -572,7 +594,8 @@ class SOC(Algorithm):
         A request dies with its EnvRunner. When none is left in flight, this
         returns nothing, and ``Algorithm.train`` restores the failed EnvRunners
         (``restart_failed_env_runners``) before the next ``training_step``, which
-        asks them again; without restarts the error reaches ``train()``'s caller.
+        asks them again; without restarts, or when none is back within
+        ``env_runner_restore_timeout_s``, this raises.
         """
         group = self.env_runner_group
         if group.num_remote_env_runners() == 0:
@@ -588,18 +611,36 @@ class SOC(Algorithm):
         ready = []
         while not ready:
             if group.num_in_flight_async_reqs(SAMPLE_TAG) == 0:
-                if group.num_healthy_remote_workers() == 0 and not self.config.restart_failed_env_runners:
-                    raise RuntimeError(
-                        f"{type(self).__name__}: every remote EnvRunner has failed and restart_failed_env_runners "
-                        "is off: nothing left to sample with"
-                    )
+                if group.num_healthy_remote_workers() == 0:
+                    self._wait_for_a_restored_env_runner()
                 return [], []
             ready = group.fetch_ready_async_reqs(tags=SAMPLE_TAG, timeout_seconds=self.config.sample_timeout_s)
+        self._env_runners_lost_since = None
         group.foreach_env_runner_async(
             _sample_with_metrics, tag=SAMPLE_TAG, remote_worker_ids=[actor_id for actor_id, _ in ready]
         )
         episodes = [episode for _, (fragment, _) in ready for episode in fragment]
         return episodes, [metrics for _, (_, metrics) in ready]
+
+    def _wait_for_a_restored_env_runner(self) -> None:
+        """Raises when no remote EnvRunner is left and none comes back in time; else pauses before the next try."""
+        name = type(self).__name__
+        if not self.config.restart_failed_env_runners:
+            raise RuntimeError(
+                f"{name}: every remote EnvRunner has failed and restart_failed_env_runners is off: "
+                "nothing left to sample with"
+            )
+        now = time.monotonic()
+        self._env_runners_lost_since = self._env_runners_lost_since or now
+        waited = now - self._env_runners_lost_since
+        if waited > self.config.env_runner_restore_timeout_s:
+            raise RuntimeError(
+                f"{name}: every remote EnvRunner has failed and Ray restored none within "
+                f"env_runner_restore_timeout_s={self.config.env_runner_restore_timeout_s:g} s (waited {waited:.0f} s); "
+                f"a restart limit used up leaves them dead (max_num_env_runner_restarts="
+                f"{self.config.max_num_env_runner_restarts}): nothing left to sample with"
+            )
+        time.sleep(RESTORE_POLL_S)
 
     def _log_option_statistics(self, episodes: list) -> None:
         """Option usage, mean option duration and termination rate over this iteration's samples."""
