@@ -67,6 +67,7 @@ from soc_rllib.algorithms.soc.columns import (
     ALPHA_LOSS,
     INTER_Q_LOSS,
     INTRA_Q_LOSS,
+    MARGIN_LOSS,
     MEAN_BETA,
     MEAN_INTER_Q,
     MEAN_INTRA_Q,
@@ -77,10 +78,11 @@ from soc_rllib.algorithms.soc.columns import (
     POLICY_ENTROPY,
     POLICY_LOSS,
     TERMINATION_LOSS,
+    TERMINATION_MARGIN,
 )
 from soc_rllib.algorithms.soc.option_counts import option_metric_names
 from soc_rllib.algorithms.soc.soc import SOCConfig
-from soc_rllib.algorithms.soc.soc_learner import ALPHA_COMPONENT, COMPONENTS
+from soc_rllib.algorithms.soc.soc_learner import ALPHA_COMPONENT, COMPONENTS, MARGIN_COMPONENT
 
 # Counters and evaluation (the last value at the report).
 ENV_STEPS = "env_steps"
@@ -142,6 +144,7 @@ SOC_LEARNER_METRICS = (
     POLICY_ENTROPY,
     MEAN_BETA,
     ALPHA,
+    TERMINATION_MARGIN,
 )
 A2C_LEARNER_METRICS = (POLICY_LOSS_KEY, VF_LOSS_KEY, ENTROPY_KEY, MEAN_ADVANTAGE_KEY, MEAN_VALUE_KEY)
 PPO_LEARNER_METRICS = (
@@ -173,7 +176,10 @@ def learner_metrics(config: AlgorithmConfig) -> tuple[str, ...]:
         optimizers = COMPONENTS
         if config.target_entropy is not None:  # a learned temperature: its loss and optimizer
             names.append(ALPHA_LOSS)
-            optimizers = (*COMPONENTS, ALPHA_COMPONENT)
+            optimizers = (*optimizers, ALPHA_COMPONENT)
+        if config.target_option_duration is not None:  # a learned margin: its loss and optimizer
+            names.append(MARGIN_LOSS)
+            optimizers = (*optimizers, MARGIN_COMPONENT)
     elif isinstance(config, A2CConfig):
         names, optimizers = list(A2C_LEARNER_METRICS), (DEFAULT_OPTIMIZER,)
     elif isinstance(config, PPOConfig):

@@ -42,6 +42,8 @@ from soc_rllib.algorithms.soc.sequence_replay import SequenceEpisodeReplayBuffer
         ({"termination_margin": None}, "termination_margin must be a finite number, got None"),
         ({"target_entropy": float("inf")}, "target_entropy must be None, 'auto' or a finite number of nats"),
         ({"option_temperature": 0}, "option_temperature must be > 0, got 0"),
+        ({"target_option_duration": 0.5}, "target_option_duration must be >= 1, or None to keep termination_margin"),
+        ({"margin_lr": 0.0}, "margin_lr must be > 0, or None to take lr, got 0.0"),
         ({"num_steps_sampled_before_learning_starts": -1}, "must be an integer >= 0, got -1"),
         ({"replay_buffer_config": {"capacity": 0}}, r"replay_buffer_config\['capacity'\] must be an integer >= 1"),
         ({"train_batch_size_per_learner": 10}, "must hold at least one sequence"),
@@ -325,6 +327,21 @@ def test_sharing_ablations_train(ray_session, sharing):
     try:
         result = algo.train()
         assert np.isfinite(result["learners"][DEFAULT_MODULE_ID]["inter_q_loss"])
+    finally:
+        algo.stop()
+
+
+@pytest.mark.parametrize("duration, direction", [(20.0, 1), (1.0, -1)])
+def test_a_learned_margin_moves_towards_the_target_duration(ray_session, duration, direction):
+    """beta starts near 0.5 per step: a 20-step target raises every option's xi, a 1-step target lowers it."""
+    algo = fast_config(target_option_duration=duration, termination_margin=0.01, margin_lr=1e-2).build_algo()
+    try:
+        for _ in range(3):
+            result = algo.train()
+        xi = algo.get_module().margins.xi.detach()
+        assert (torch.sign(xi - 0.01) == direction).all(), xi
+        assert result["learners"][DEFAULT_MODULE_ID]["termination_margin"] == pytest.approx(float(xi.mean()), abs=0.05)
+        assert np.isfinite(result["learners"][DEFAULT_MODULE_ID]["margin_loss"])
     finally:
         algo.stop()
 

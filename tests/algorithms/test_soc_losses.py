@@ -370,6 +370,35 @@ def test_termination_loss_with_option_values_from_q_psi():
     assert close(L.termination_loss(beta, q_psi_next[:, 0], v_next, T([False])), -0.3)
 
 
+def test_termination_loss_takes_a_margin_per_step_and_sends_it_no_gradient():
+    beta, q_next, v_next, terminated = _termination_inputs()
+    margin = T([0.5, -1.0, 2.0], requires_grad=True)
+    # adv + xi = [-1.5, -1.0, -1.0]; step 2 terminal -> mean(0.5*-1.5, 0.2*-1.0, 0) = -0.95/3
+    loss = L.termination_loss(beta, q_next, v_next, terminated, margin=margin)
+    assert close(loss, -0.95 / 3.0)
+    loss.backward()
+    assert margin.grad is None  # a learned xi is trained by margin_loss alone
+
+
+# --------------------------------------------------------------------------- #
+# Learned termination margin
+# --------------------------------------------------------------------------- #
+
+
+def test_margin_loss_by_hand_raises_xi_where_beta_fires_above_the_target_rate():
+    xi = T([0.1, 0.2], requires_grad=True)
+    options = torch.tensor([0, 1, 1])
+    beta = T([0.5, 0.1, 0.9], requires_grad=True)
+    terminated = T([False, False, True])  # no beta is learned at a terminal state
+    loss = L.margin_loss(xi[options], beta, target_rate=0.2, terminated=terminated)
+    # per step -xi (beta - 0.2): [-0.1*0.3, -0.2*-0.1, 0] -> mean (-0.03 + 0.02 + 0) / 3
+    assert close(loss, -0.01 / 3.0)
+    loss.backward()
+    # d/dxi_0 = -0.3/3 (descent raises xi_0: option 0 ends too often); d/dxi_1 = +0.1/3 (lowers xi_1)
+    assert close(xi.grad, [-0.1, 0.1 / 3.0])
+    assert beta.grad is None
+
+
 # --------------------------------------------------------------------------- #
 # Learned alpha
 # --------------------------------------------------------------------------- #

@@ -35,13 +35,16 @@ INTRA_Q_LOSS = "intra_q_loss"
 POLICY_LOSS = "policy_loss"
 TERMINATION_LOSS = "termination_loss"
 ALPHA_LOSS = "alpha_loss"
-LOSS_NAMES = (INTER_Q_LOSS, INTRA_Q_LOSS, POLICY_LOSS, TERMINATION_LOSS, ALPHA_LOSS)
+MARGIN_LOSS = "margin_loss"
+LOSS_NAMES = (INTER_Q_LOSS, INTRA_Q_LOSS, POLICY_LOSS, TERMINATION_LOSS, ALPHA_LOSS, MARGIN_LOSS)
 MEAN_INTER_Q = "mean_inter_q"
 MEAN_INTRA_Q = "mean_intra_q"
 POLICY_ENTROPY = "policy_entropy"
 MEAN_BETA = "mean_beta"
 ALPHA = "alpha"
 """The entropy temperature, mean over options (learned or fixed)."""
+TERMINATION_MARGIN = "termination_margin"
+"""The termination margin xi, mean over options (learned or fixed)."""
 
 # Keys of the Algorithm's results.
 NUM_TRANSITIONS_TRAINED_LIFETIME = "num_transitions_trained_lifetime"

@@ -49,6 +49,7 @@ __all__ = [
     "intra_q_loss",
     "intra_q_target",
     "lambda_returns",
+    "margin_loss",
     "option_values",
     "policy_over_options_probs",
     "polyak_update",
@@ -441,7 +442,7 @@ def termination_loss(
     q_psi_next_current_option: Tensor,
     v_psi_next: Tensor,
     terminated: Tensor,
-    margin: float = 0.0,
+    margin: float | Tensor = 0.0,
     mask: Tensor | None = None,
     normalize: bool = False,
 ) -> Tensor:
@@ -465,7 +466,8 @@ def termination_loss(
         q_psi_next_current_option: Q_psi(s_{t+1}, omega_t), ``[*B]``.
         v_psi_next: V_psi(s_{t+1}) from :func:`option_values`, ``[*B]``.
         terminated: bool (or 0/1 float) environment termination at s_{t+1}, ``[*B]``.
-        margin: xi, the termination regulariser (default 0, as in the thesis).
+        margin: xi, the termination regulariser (default 0, as in the thesis): a
+            number, or one per step ``[*B]`` (a learned xi, held constant here).
         mask: valid steps, bool ``[*B]``.
         normalize: divide A by its standard deviation over the valid steps first.
 
@@ -479,7 +481,7 @@ def termination_loss(
     if normalize:
         centred = advantage - masked_mean(advantage, mask)
         advantage = advantage / (masked_mean(centred**2, mask).sqrt() + ADVANTAGE_STD_FLOOR)
-    advantage = advantage + margin
+    advantage = advantage + _as_constant(margin)
     per_step = beta_next * advantage * _not_terminated(terminated, beta_next)
     return masked_mean(per_step, mask)
 
@@ -504,6 +506,34 @@ def alpha_loss(log_alpha: Tensor, log_pi: Tensor, target_entropy: float, mask: T
         Scalar loss.
     """
     per_step = -log_alpha * (log_pi + target_entropy).detach()
+    return masked_mean(per_step, mask)
+
+
+def margin_loss(
+    margin: Tensor, beta_next: Tensor, target_rate: float, terminated: Tensor, mask: Tensor | None = None
+) -> Tensor:
+    """Loss of a learned termination margin xi (a dual variable on beta's rate; not in the thesis).
+
+    ``J(xi) = E[ -xi_omega (beta_omega(s') - rate*) (1 - terminated) ]``, beta
+    detached, ``rate* = 1 / target_option_duration``. Gradient descent raises
+    xi (options last longer, eq. 3.18) while beta fires more often than rate*,
+    and lowers it, below 0 if need be, while beta fires less often: the
+    margin follows a duration instead of holding one value on a value scale
+    that changes during training.
+
+    Args:
+        margin: xi of the option in use at each step, ``[*B]`` (a parameter, gathered).
+        beta_next: beta_{omega_t}(s_{t+1}), ``[*B]``.
+        target_rate: the termination rate to hold, in (0, 1].
+        terminated: environment termination at s_{t+1} (no beta is learned there), ``[*B]``.
+        mask: valid steps, bool ``[*B]``.
+
+    Returns:
+        Scalar loss.
+    """
+    check_same_shape("margin", margin, "beta_next", beta_next)
+    check_same_shape("terminated", terminated, "beta_next", beta_next)
+    per_step = -margin * (beta_next.detach() - target_rate) * _not_terminated(terminated, beta_next)
     return masked_mean(per_step, mask)
 
 

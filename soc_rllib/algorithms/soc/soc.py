@@ -139,6 +139,7 @@ class SOCConfig(AlgorithmConfig):
         self.critic_lr = None
         self.termination_lr = None
         self.alpha_lr = None
+        self.margin_lr = None
         self.adam_epsilon = NETWORK_DEFAULTS["adam_epsilon"]
         self.alpha = 1e-3
         # A fixed alpha (thesis). A learned one ("auto") rose without bound on DoorKey-6x6 once the policy
@@ -146,6 +147,7 @@ class SOCConfig(AlgorithmConfig):
         self.target_entropy = None
         self.tau = library_default("tau")
         self.termination_margin = library_default("termination_margin")
+        self.target_option_duration = None
         self.termination_bias_init = None
         self.normalize_termination_advantage = False
         self.option_value = library_default("option_value")
@@ -206,11 +208,13 @@ class SOCConfig(AlgorithmConfig):
         critic_lr: float | None = NotProvided,
         termination_lr: float | None = NotProvided,
         alpha_lr: float | None = NotProvided,
+        margin_lr: float | None = NotProvided,
         adam_epsilon: float = NotProvided,
         alpha: float = NotProvided,
         target_entropy: float | str | None = NotProvided,
         tau: float = NotProvided,
         termination_margin: float = NotProvided,
+        target_option_duration: float | None = NotProvided,
         termination_bias_init: float | None = NotProvided,
         normalize_termination_advantage: bool = NotProvided,
         option_value: str = NotProvided,
@@ -245,8 +249,8 @@ class SOCConfig(AlgorithmConfig):
             sharing: ablations of thesis Fig. 5-9, any of "JointP" (one W^P row for
                 all options), "SepV" (a W^V per option), "SepComm" (communication
                 weights per option).
-            actor_lr, critic_lr, termination_lr, alpha_lr: per-component learning
-                rates; None takes ``lr``.
+            actor_lr, critic_lr, termination_lr, alpha_lr, margin_lr: per-component
+                learning rates; None takes ``lr``.
             adam_epsilon: epsilon of every component's Adam optimiser.
             alpha: entropy temperature of the intra-option policies (the initial
                 value when it is learned).
@@ -255,7 +259,12 @@ class SOCConfig(AlgorithmConfig):
                 entropy tracks it (SAC's automatic temperature; "auto" is half the
                 uniform policy's entropy for discrete actions, -dim(A) for continuous).
             tau: polyak coefficient of the target critics.
-            termination_margin: xi of eq. 3.18, added to the termination advantage.
+            termination_margin: xi of eq. 3.18, added to the termination advantage
+                (the initial value of each option's xi when it is learned).
+            target_option_duration: None keeps ``termination_margin`` fixed; a number
+                of steps >= 1 learns one xi per option, a dual variable that rises
+                while beta fires more often than once per that many steps and falls
+                while less often (not in the thesis).
             termination_bias_init: initial bias of beta's logits (None: PyTorch's
                 default init, beta near 0.5); e.g. -2 starts options near beta 0.12.
             normalize_termination_advantage: divide beta's advantages by their
@@ -300,11 +309,13 @@ class SOCConfig(AlgorithmConfig):
             "critic_lr": critic_lr,
             "termination_lr": termination_lr,
             "alpha_lr": alpha_lr,
+            "margin_lr": margin_lr,
             "adam_epsilon": adam_epsilon,
             "alpha": alpha,
             "target_entropy": target_entropy,
             "tau": tau,
             "termination_margin": termination_margin,
+            "target_option_duration": target_option_duration,
             "termination_bias_init": termination_bias_init,
             "normalize_termination_advantage": normalize_termination_advantage,
             "option_value": option_value,
@@ -343,7 +354,7 @@ class SOCConfig(AlgorithmConfig):
         return self
 
     def component_lr(self, component: str) -> float:
-        """Learning rate of ``component`` ("actor", "critic", "termination" or "alpha")."""
+        """Learning rate of ``component`` ("actor", "critic", "termination", "alpha" or "margin")."""
         specific = getattr(self, f"{component}_lr")
         return self.lr if specific is None else specific
 
@@ -375,7 +386,7 @@ class SOCConfig(AlgorithmConfig):
             fail(self, f"option_value must be one of {', '.join(OPTION_VALUES)}, got {self.option_value!r}")
         check_discount_and_clipping(self)
         check_learning_rate(self, "lr")
-        for component in ("actor", "critic", "termination", "alpha"):
+        for component in ("actor", "critic", "termination", "alpha", "margin"):
             check_learning_rate(self, f"{component}_lr", none="take lr")
         check_number(self, "option_epsilon", low=0, high=1)
         check_number(self, "option_temperature", low=0, low_open=True)
@@ -385,6 +396,7 @@ class SOCConfig(AlgorithmConfig):
         check_number(self, "replay_ratio", low=0, low_open=True)
         check_number(self, "env_runner_restore_timeout_s", low=0, low_open=True)
         check_number(self, "termination_margin")
+        check_number(self, "target_option_duration", low=1, none="keep termination_margin fixed")
         check_number(self, "termination_bias_init", none="keep PyTorch's initialisation")
         if self.target_entropy is not None:
             entropy = self.target_entropy
@@ -435,6 +447,8 @@ class SOCConfig(AlgorithmConfig):
             "option_temperature": self.option_temperature,
             "alpha": self.alpha,
             "target_entropy": self.target_entropy,
+            "termination_margin": self.termination_margin,
+            "target_option_duration": self.target_option_duration,
             "termination_bias_init": self.termination_bias_init,
         }
 

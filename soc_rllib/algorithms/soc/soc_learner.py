@@ -26,6 +26,7 @@ from soc_rllib.algorithms.soc.columns import (
     INTRA_Q_LOSS,
     LOSS_MASK,
     LOSS_NAMES,
+    MARGIN_LOSS,
     MEAN_BETA,
     MEAN_INTER_Q,
     MEAN_INTRA_Q,
@@ -36,6 +37,7 @@ from soc_rllib.algorithms.soc.columns import (
     SEQUENCE_LENGTHS,
     TARGET_CRITIC_HIDDEN,
     TERMINATION_LOSS,
+    TERMINATION_MARGIN,
 )
 from soc_rllib.algorithms.tensor_ops import masked_mean
 from soc_rllib.algorithms.threads import use_learner_threads
@@ -43,7 +45,8 @@ from soc_rllib.algorithms.validation import check_learner_device
 
 COMPONENTS = ("critic", "actor", "termination")
 ALPHA_COMPONENT = "alpha"
-"""Optimizer names: one per component; ``alpha`` only when the temperature is learned."""
+MARGIN_COMPONENT = "margin"
+"""Optimizer names: one per component; ``alpha`` and ``margin`` only when they are learned."""
 
 
 def gather_last(values: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
@@ -150,12 +153,14 @@ def soc_loss_terms(module, config, batch: dict[str, Any], fwd_out: dict[str, tor
 
     Targets come from the target critics alone (trunks and heads, DESIGN 3);
     the termination advantage from the online inter-option critics. With a
-    learned temperature, ``alpha_loss`` is SAC's automatic-entropy loss per option.
+    learned temperature, ``alpha_loss`` is SAC's automatic-entropy loss per option;
+    with a target option duration, ``margin_loss`` the dual loss of each option's xi.
     """
     mask, options = batch[LOSS_MASK], batch[OPTIONS]
     hidden, target_hidden = fwd_out[CRITIC_HIDDEN], fwd_out[TARGET_CRITIC_HIDDEN]  # [2, N, T+1, H]
     alpha_per_option = module.alpha(config.alpha)  # [O]
     alpha = alpha_per_option.detach()[options.long()]  # [N, T]
+    margin_per_option = module.margin(config.termination_margin)  # [O]
 
     # Inter-option values at s_t and s_{t+1}: online and target twins [2, N, T+1, O].
     q_psi = module.critics.inter_q(hidden)
@@ -179,7 +184,7 @@ def soc_loss_terms(module, config, batch: dict[str, Any], fwd_out: dict[str, tor
             gather_last(q_psi_next_online, options),
             option_value(q_psi_next_online, config),
             batch[Columns.TERMINATEDS],
-            config.termination_margin,
+            margin_per_option.detach()[options.long()],
             mask,
             normalize=config.normalize_termination_advantage,
         ),
@@ -190,10 +195,19 @@ def soc_loss_terms(module, config, batch: dict[str, Any], fwd_out: dict[str, tor
         "entropy": policy.entropy,
         "beta_next": beta_next,
         "alpha_per_option": alpha_per_option.detach(),
+        "margin_per_option": margin_per_option.detach(),
     }
     if module.learns_alpha:
         log_alpha = module.temperature.log_alpha[options.long()]
         terms[ALPHA_LOSS] = losses.alpha_loss(log_alpha, -policy.entropy, module.target_entropy, mask)
+    if module.learns_margin:
+        terms[MARGIN_LOSS] = losses.margin_loss(
+            margin_per_option[options.long()],
+            beta_next,
+            1.0 / module.target_option_duration,
+            batch[Columns.TERMINATEDS],
+            mask,
+        )
     return terms
 
 
@@ -215,6 +229,8 @@ class SOCTorchLearner(TorchLearner):
         networks = dict(zip(COMPONENTS, (module.critics, module.policy, module.termination)))
         if module.learns_alpha:
             networks[ALPHA_COMPONENT] = module.temperature
+        if module.learns_margin:
+            networks[MARGIN_COMPONENT] = module.margins
         for component, network in networks.items():
             params = self.get_parameters(network)
             self.register_optimizer(
@@ -240,6 +256,7 @@ class SOCTorchLearner(TorchLearner):
                 POLICY_ENTROPY: masked_mean(terms["entropy"].detach(), mask),
                 MEAN_BETA: masked_mean(terms["beta_next"].detach(), mask),
                 ALPHA: terms["alpha_per_option"].mean(),
+                TERMINATION_MARGIN: terms["margin_per_option"].mean(),
             }
         )
         self.metrics.log_dict(metrics, key=module_id, window=1)

@@ -73,6 +73,14 @@ class EntropyTemperature(torch.nn.Module):
         self.log_alpha = torch.nn.Parameter(torch.full((num_options,), math.log(initial_alpha)))
 
 
+class TerminationMargins(torch.nn.Module):
+    """A learned termination margin xi per option (a dual variable on the termination rate)."""
+
+    def __init__(self, num_options: int, initial_margin: float) -> None:
+        super().__init__()
+        self.xi = torch.nn.Parameter(torch.full((num_options,), float(initial_margin)))
+
+
 class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
     """Twin inter- and intra-option critics, the intra-option policy and beta.
 
@@ -114,10 +122,23 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
         self.target_entropy = resolve_target_entropy(cfg.get("target_entropy"), self.action_space)
         if self.learns_alpha:
             self.temperature = EntropyTemperature(self.num_options, cfg["alpha"])
+        self.target_option_duration = cfg.get("target_option_duration")
+        if self.learns_margin:
+            self.margins = TerminationMargins(self.num_options, cfg["termination_margin"])
 
     @property
     def learns_alpha(self) -> bool:
         return self.target_entropy is not None
+
+    @property
+    def learns_margin(self) -> bool:
+        return self.target_option_duration is not None
+
+    def margin(self, fixed: float) -> torch.Tensor:
+        """The termination margin xi of each option ``[O]``: learned, or ``fixed`` for all."""
+        if self.learns_margin:
+            return self.margins.xi
+        return torch.full((self.num_options,), float(fixed), device=self.termination.heads.bias.device)
 
     def alpha(self, fixed: float) -> torch.Tensor:
         """The entropy temperature of each option ``[O]``: learned, or ``fixed`` for all."""
