@@ -182,6 +182,7 @@ EXPECTED_TRIALS = {
     "study_mb_variant.yaml": 2 * 3 * 2,
     "study_mb_screen.yaml": 8 * 1 * 2,
     "cartpole.yaml": 3 * 1 * 3,
+    "study_options_screen.yaml": 6 * 1 * 3,
 }
 
 
