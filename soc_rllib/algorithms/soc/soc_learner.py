@@ -151,7 +151,7 @@ def intra_option_target(
 def soc_loss_terms(module, config, batch: dict[str, Any], fwd_out: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
     """Every loss of thesis Algorithm 1 on one batch of sequences, with the tensors behind them.
 
-    Targets come from the target critics alone (trunks and heads, DESIGN 3);
+    Targets come from the target critics alone (trunks and heads);
     the termination advantage from the online inter-option critics. With a
     learned temperature, ``alpha_loss`` is SAC's automatic-entropy loss per option;
     with a target option duration, ``margin_loss`` the dual loss of each option's xi.
