@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from soc_rllib.algorithms.soc.columns import POLICY_ENTROPY
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.report import (
     METRIC_AUC,
@@ -58,9 +59,9 @@ def study_table(experiment_dir: Path, target: float) -> str:
         "",
         (
             f"| environment | row | n | env steps to eval >= {target} (reached) | final V | normalised AUC "
-            "| mean option duration | termination rate | env steps/s | wall-clock (min) |"
+            "| mean option duration | termination rate | policy entropy | env steps/s | wall-clock (min) |"
         ),
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for group in groups:
         runs = group.complete
@@ -80,6 +81,7 @@ def study_table(experiment_dir: Path, target: float) -> str:
                     mean_std([run_metric(run, METRIC_AUC, budget) for run in runs]),
                     mean_std([run.last(keys.MEAN_OPTION_DURATION) for run in runs], 1),
                     mean_std([run.last(keys.TERMINATION_RATE) for run in runs], 3),
+                    mean_std([run.last(keys.LEARNER_PREFIX + POLICY_ENTROPY) for run in runs]),
                     mean_std([run.env_steps_per_s for run in runs], 0),
                     mean_std([run.last(keys.WALL_CLOCK_S) / 60 for run in runs], 1),
                 ]

@@ -3,17 +3,15 @@
 # causal rows: SOC with every mechanism active for every option (top_k = num_mechanisms: no attention
 # bottleneck) and SOC with one W^P row shared by all options (JointP: no per-option abstraction). OC with
 # the same change is the preset's OC row; "SOC with state_abstraction: false" is OC by construction.
-# PPO-LSTM (rl-starter-files' settings) is the flat recurrent anchor. Screen seeds 100-101.
+# PPO-LSTM (rl-starter-files' settings) is the flat recurrent anchor. Screen seeds 100-101. The rows on
+# capacity and updates (lr, replay ratio, width) are study_mb_screen_capacity.yaml.
 name: study_mb_screen
-description: SOC on the authors' MovingBandits-v0 with 5 goals, one change a row from the preset, causal rows, PPO-LSTM; 2 screen seeds, 100k env steps.
+description: SOC on the authors' MovingBandits-v0 with 5 goals, the causal rows, gamma and alpha one change a row from the preset, PPO-LSTM; 2 screen seeds, 100k env steps.
 algorithms:
   - {name: SOC, label: "SOC top_k=4 (no bottleneck)", training: {top_k: 4}}
   - {name: SOC, label: "SOC JointP", training: {sharing: [JointP]}}
   - {name: SOC, label: "SOC gamma 0.95", training: {gamma: 0.95}}
   - {name: SOC, label: "SOC alpha 1e-3", training: {alpha: 0.001}}
-  - {name: SOC, label: "SOC lr 1e-3", training: {lr: 0.001}}
-  - {name: SOC, label: "SOC replay_ratio 64", training: {replay_ratio: 64}}
-  - {name: SOC, label: "SOC width x2", training: {mechanism_hidden_size: 12, critic_hidden_size: 64, encoder_hidden_size: 128}}
   - {name: PPO-MiniGrid, label: PPO-LSTM}
 environments:
   - {name: MovingBandits-v0, label: authors-5, preset: moving-bandits, env_config: {variant: authors, num_goals: 5}}

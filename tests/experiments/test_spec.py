@@ -180,7 +180,8 @@ EXPECTED_TRIALS = {
     "reproduction_moving_bandits.yaml": 2 * 3 * 3,
     "reproduction_reacher.yaml": 2 * 1 * 3,
     "study_mb_variant.yaml": 2 * 3 * 2,
-    "study_mb_screen.yaml": 8 * 1 * 2,
+    "study_mb_screen.yaml": 5 * 1 * 2,
+    "study_mb_screen_capacity.yaml": 3 * 1 * 2,
     "cartpole.yaml": 3 * 1 * 3,
     "study_options_screen.yaml": 6 * 1 * 3,
 }
