@@ -72,12 +72,12 @@ def _flag(meaning_true: str, meaning_false: str):
     return check
 
 
-def is_number(value: Any) -> bool:
+def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 def _finite_number(value: Any) -> float:
-    if not is_number(value) or not math.isfinite(value):
+    if not _is_number(value) or not math.isfinite(value):
         fail(f"must be a finite number, got {value!r}")
     return float(value)
 
@@ -187,7 +187,7 @@ class Distribution(Section):
     def _range(cls, value: Any, info) -> list[float]:
         if value is None:
             return value
-        if not isinstance(value, list) or len(value) != 2 or not all(map(is_number, value)) or value[0] >= value[1]:
+        if not isinstance(value, list) or len(value) != 2 or not all(map(_is_number, value)) or value[0] >= value[1]:
             fail(f"needs [low, high] numbers with low < high, got {value!r}")
         if info.field_name == "loguniform" and value[0] <= 0:
             fail(f"bounds must be > 0, got {value!r}")
@@ -219,7 +219,7 @@ class Scheduler(Section):
     @field_validator("reduction_factor", mode="before")
     @classmethod
     def _above_one(cls, value: Any) -> float:
-        if not is_number(value) or value <= 1:
+        if not _is_number(value) or value <= 1:
             fail(f"must be a number > 1, got {value!r}")
         return float(value)
 
@@ -287,18 +287,13 @@ class ExperimentFile(Section):
     budget_env_steps: PositiveInt
     evaluation: Evaluation = Evaluation()
     training: Settings = {}
-    grid: dict[str, Annotated[list[Any], BeforeValidator(_non_empty_list)]] = {}
+    grid: Annotated[dict[str, Annotated[list[Any], BeforeValidator(_non_empty_list)]], BeforeValidator(_mapping)] = {}
     search: Search | None = None
     resources: Resources = Resources()
     checkpoint: Checkpoint = Checkpoint()
     max_failures: NonNegativeInt = 2
     report: Report = Report()
     smoke: Smoke | None = None
-
-    @field_validator("grid", mode="before")
-    @classmethod
-    def _grid_mapping(cls, value: Any) -> dict[str, Any]:
-        return _mapping(value)
 
 
 def key_path(location: tuple[str | int, ...]) -> str:
