@@ -9,6 +9,7 @@ from pathlib import Path
 
 import matplotlib
 import matplotlib.pyplot
+import numpy as np
 import pytest
 
 from soc_rllib.experiments import result_keys as keys
@@ -359,3 +360,20 @@ def test_runs_outside_the_plan_are_counted_not_merged(tmp_path: Path):
     write_trial(root, "stray", trial("SOC", ENV_A, 7), curve(0.0))  # a seed the spec never planned
     loaded = load_experiment(root)
     assert loaded.unplanned_runs == 1 and not loaded.missing
+
+
+def test_learning_curves_draw_each_seed_and_the_mean_within_the_returns_reached(experiment: Path):
+    from soc_rllib.experiments.report.figures import curves_figure
+    from soc_rllib.experiments.report.summary import summarise
+
+    _, _, groups = summarise(load_experiment(experiment))
+    groups_a = [g for g in groups if g.environment == ENV_A]
+    _, ax, drawn = curves_figure(ENV_A, groups_a, ["SOC", "OC"], BUDGET)
+    assert drawn == 2
+    lines = ax.get_lines()
+    assert len(lines) == 3 + 1 + 3 + 1  # SOC's 3 seeds and mean, OC's
+    values = np.concatenate([np.asarray(l.get_ydata(), dtype=float) for l in lines])
+    # A std band over SOC's seeds (mean 0.9, std 0.1) would reach 1.0 and OC's 0.1: the lines stay in [0, 1.0].
+    assert np.nanmin(values) >= 0.0 and np.nanmax(values) <= max(SOC_A)
+    mean_line = next(l for l in lines if l.get_label().startswith("SOC"))
+    assert np.asarray(mean_line.get_ydata())[-1] == pytest.approx(mean(SOC_A))

@@ -31,11 +31,11 @@ def _colours(algorithms: Sequence[str]) -> dict[str, Any]:
     return {algorithm: categorical_color(i) for i, algorithm in enumerate(algorithms)}
 
 
-def _finish(fig, ax, path: Path, legend: bool) -> None:
-    """The common end of every report figure: grid, legend of the bands, tight layout, saved PNG."""
+def _finish(fig, ax, path: Path, legend: str | None) -> None:
+    """The common end of every report figure: grid, the legend titled ``legend`` (None: no legend), saved PNG."""
     ax.grid(True, alpha=0.3)
     if legend:
-        ax.legend(loc="best", fontsize="small", title="mean ± std over seeds", title_fontsize="small")
+        ax.legend(loc="best", fontsize="small", title=legend, title_fontsize="small")
     fig.tight_layout()
     fig.savefig(path, dpi=DPI)
 
@@ -54,18 +54,29 @@ def _resampled_curves(group: GroupSummary, grid: np.ndarray, budget: float) -> l
     return curves
 
 
-def _mean_and_std(curves: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """Per grid point, over the curves reaching it: the mean and the std (ddof=1; NaN below two curves)."""
+def _mean(curves: Sequence[np.ndarray]) -> np.ndarray:
+    """Per grid point, the mean over the curves reaching it."""
     with warnings.catch_warnings():
-        # Past the end of every partial run a point has one value or none: NaN is the answer there.
+        # Past the end of every partial run a point may have no value: NaN is the answer there.
         warnings.simplefilter("ignore", RuntimeWarning)
-        return np.nanmean(curves, axis=0), np.nanstd(curves, axis=0, ddof=1)
+        return np.nanmean(curves, axis=0)
 
 
 def plot_curves(
     environment: str, groups: Sequence[GroupSummary], algorithms: Sequence[str], budget: float, path: Path
 ) -> Path:
-    """Mean ± std evaluation return over env steps, one line and band per algorithm, for one environment."""
+    """Saves :func:`curves_figure` to ``path``."""
+    fig, ax, drawn = curves_figure(environment, groups, algorithms, budget)
+    _finish(fig, ax, path, legend="mean over seeds (faint: each seed)" if drawn else None)
+    return path
+
+
+def curves_figure(environment: str, groups: Sequence[GroupSummary], algorithms: Sequence[str], budget: float):
+    """Evaluation return over env steps for one environment: per algorithm its mean, each seed's curve faint beneath.
+
+    Every line stays within the returns the runs reached (a std band over a few seeds runs past them).
+    Returns (figure, axes, number of algorithms drawn).
+    """
     grid = np.linspace(0.0, budget, CURVE_POINTS)
     colours = _colours(algorithms)
     fig = agg_figure(figsize=(7.0, 4.5), layout=None)
@@ -75,13 +86,12 @@ def plot_curves(
         curves = _resampled_curves(g, grid, budget)
         if not curves:
             continue
-        mean, std = _mean_and_std(curves)
         colour = colours[g.algorithm]
+        for seed_curve in curves:
+            ax.plot(grid, seed_curve, color=colour, linewidth=0.8, alpha=0.35)
         n_partial = len(g.partial)
         label = f"{g.algorithm} (n={len(curves)}" + (f", {n_partial} partial)" if n_partial else ")")
-        ax.plot(grid, mean, color=colour, linewidth=1.8, label=label)
-        band = np.isfinite(std)
-        ax.fill_between(grid, mean - std, mean + std, where=band, color=colour, alpha=0.2, linewidth=0)
+        ax.plot(grid, _mean(curves), color=colour, linewidth=2.0, label=label)
         drawn += 1
     if not drawn:
         ax.text(0.5, 0.5, "no evaluation results", transform=ax.transAxes, ha="center", va="center")
@@ -90,8 +100,7 @@ def plot_curves(
     ax.set_xlabel("env steps")
     ax.set_ylabel("evaluation return")
     ax.set_title(environment)
-    _finish(fig, ax, path, legend=bool(drawn))
-    return path
+    return fig, ax, drawn
 
 
 def _key_value(experiment: Experiment, environment: str, key: str) -> Any:
@@ -172,7 +181,7 @@ def plot_auc_versus(
     ax.set_xlabel(key)
     ax.set_ylabel("normalised AUC (mean evaluation return)")
     ax.set_title(f"{experiment.name}: normalised AUC vs {key}")
-    _finish(fig, ax, path, legend=bool(drawn))
+    _finish(fig, ax, path, legend="mean ± std over seeds" if drawn else None)
     return path
 
 

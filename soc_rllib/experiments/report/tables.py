@@ -137,8 +137,9 @@ def _definitions(budget: float) -> str:
             "values differ and as tied when they are equal."
         ),
         (
-            "- Learning curves (`curves_*.png`): mean ± sample std over seeds of the curves resampled to "
-            f"{CURVE_POINTS} points on [0, B]; partial runs contribute up to the env steps they reached."
+            "- Learning curves (`curves_*.png`): the mean over seeds of the curves resampled to "
+            f"{CURVE_POINTS} points on [0, B], each seed's curve faint beneath it; partial runs contribute up to "
+            "the env steps they reached."
         ),
         (
             "- **Best trial**: the complete run of a group with the highest V. "
