@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 import warnings
 
 import gymnasium as gym
@@ -302,7 +303,9 @@ def test_gym_make_works_after_import():
     assert env.spec.max_episode_steps == 50
 
 
-def test_a_gymnasium_id_and_a_users_env_build_with_their_own_env_config():
+def test_a_gymnasium_id_and_a_users_env_build_with_their_own_env_config(monkeypatch):
+    monkeypatch.delitem(gym.registry, "Corridor-v0", raising=False)  # as if its module were not imported yet
+    monkeypatch.delitem(sys.modules, "corridor_env", raising=False)
     cartpole = make_env("CartPole-v1")
     assert cartpole.action_space == gym.spaces.Discrete(2)
     check_spaces(cartpole, "CartPole-v1")

@@ -57,8 +57,11 @@ def test_a_gymnasium_id_without_a_preset_runs_the_library_defaults_and_the_plan_
         ),
     ],
 )
-def test_bad_environments_are_refused_in_one_line_before_ray(tmp_path, capsys, environment, expected):
+def test_bad_environments_are_refused_in_one_line_before_ray(tmp_path, capsys, monkeypatch, environment, expected):
+    import gymnasium as gym
     import ray
+
+    monkeypatch.delitem(gym.registry, "Corridor-v0", raising=False)  # as if no test had imported its module yet
 
     path = tmp_path / "bad.yaml"
     path.write_text(
