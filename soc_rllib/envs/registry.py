@@ -146,14 +146,10 @@ def check_spaces(env: gym.Env, name: str) -> None:
         raise ValueError(f"{name}'s action space {action} is not supported: give Discrete(n) or a 1-D Box")
 
 
-def _create(name: str, modules: tuple[str, ...], env_config) -> gym.Env:
-    return make_env(name, env_config, modules)
-
-
 def register_user_env(name: str, modules: Sequence[str] = ()) -> None:
     """Registers a user's env with Ray under ``name``; its creator imports ``modules`` where it runs."""
     if not is_ours(name):
-        register_env(name, functools.partial(_create, name, tuple(modules)))
+        register_env(name, functools.partial(make_env, name, modules=tuple(modules)))
 
 
 def _register_gymnasium_ids() -> None:
