@@ -53,7 +53,9 @@ MINIGRID = {
     "reproduction_doorkey": "DoorKey-6x6",
 }
 """The MiniGrid table's experiments and the column (environment label) each one fills."""
-EXPERIMENTS = (*MINIGRID, "reproduction_moving_bandits", "reproduction_reacher")
+MOVING_BANDITS_AUTHORS = tuple(f"reproduction_mb_authors_{goals}goals" for goals in (2, 5, 25))
+"""Figs 5-6 and 5-7 on the authors' task (issue 24), one experiment per goal count: each has its own budget."""
+EXPERIMENTS = (*MINIGRID, "reproduction_moving_bandits", *MOVING_BANDITS_AUTHORS, "reproduction_reacher")
 ROWS = ("A2C", "OC", "A2C-RIM", "SOC", "PPO-LSTM")
 """The MiniGrid table's rows: the thesis's order, then the PPO-LSTM a user would run instead."""
 THESIS_N = 10
