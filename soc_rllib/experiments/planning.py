@@ -93,6 +93,23 @@ def format_duration(seconds: float) -> str:
     return f"{minutes // 60} h {minutes % 60:02d} min"
 
 
+def search_summary(spec: ExperimentSpec) -> str:
+    """How the search samples, what it maximises, and what cuts trials short."""
+    search = spec.search
+    how = (
+        f"Optuna's TPE, {search.num_samples} points, each trained on every seed and judged by the mean over them"
+        if search.algorithm == "optuna"
+        else f"random, {search.num_samples} samples at every grid point and seed"
+    )
+    scheduler = (
+        f"; ASHA stops trials from {search.grace_period_env_steps or spec.eval_interval_env_steps:,} env steps "
+        f"(reduction factor {search.reduction_factor:g})"
+        if search.scheduler == "asha"
+        else ""
+    )
+    return f"{how}, maximising {search.objective} over {', '.join(search.space)}{scheduler}"
+
+
 def plan(spec: ExperimentSpec, cpus: int | None = None) -> str:
     """The dry-run summary: trials, env-step budget, the grid's labels, trials at once and the estimated time.
 
@@ -122,6 +139,8 @@ def plan(spec: ExperimentSpec, cpus: int | None = None) -> str:
         f"  environments: {', '.join(environments)}",
         f"  trials at once: {at_once} (up to {per_trial:g} CPUs per trial, {cpus} CPUs on this machine{cap})",
     ]
+    if spec.search:
+        lines.append(f"  search: {search_summary(spec)}")
     unpreset = settings_without_preset(spec)
     if unpreset:
         lines += ["  without a preset, the library's defaults (and the file's training settings):", *unpreset]

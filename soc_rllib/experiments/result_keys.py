@@ -99,6 +99,8 @@ REPLAY_BUFFER_EPISODES = f"{REPLAY_BUFFER_RESULTS}/episodes"
 """SOC-family: episodes (and episode chunks still running) held in the replay buffer at the report."""
 EVAL_RETURN = "eval_return"
 """Mean return of the evaluation episodes run at this report."""
+AUC_TO_DATE = "auc_to_date"
+"""Normalised AUC of the evaluation curve over [0, this report's env steps]: at the budget, the report's AUC."""
 TRAIN_RETURN = "train_return"
 """RLlib's mean return of the latest training episodes."""
 EVALUATIONS = "evaluations"
@@ -217,6 +219,7 @@ def trial_keys(config: AlgorithmConfig) -> tuple[str, ...]:
         REPLAY_RATIO,
         *replay_buffer_keys(config),
         EVAL_RETURN,
+        AUC_TO_DATE,
         TRAIN_RETURN,
         ENV_STEPS_PER_S,
         *TIMERS_REPORTED,

@@ -23,12 +23,13 @@ from typing import Any
 from ray import tune
 
 from soc_rllib.experiments import result_keys as keys
+from soc_rllib.experiments.metrics import auc_normalised
 from soc_rllib.experiments.planning import plan
 from soc_rllib.experiments.report import SPEC_FILE, build_report
 from soc_rllib.experiments.spec import ExperimentSpec, SpecError, load_spec
 from soc_rllib.experiments.storage import display, exists, is_uri, join, read_text, resolve, safe_label, write_text
 from soc_rllib.experiments.trial_config import build_algorithm_config
-from soc_rllib.experiments.trials import Trial, trial_key_of
+from soc_rllib.experiments.trials import Trial, trial_key_of, trial_seed
 
 RUNNER_STATE_FILE = "runner_state.json"
 TUNER_STATE_FILE = "tuner.pkl"
@@ -191,35 +192,44 @@ def _new_tuner(spec: ExperimentSpec, trainable, storage_path: str, verbose: int)
         "checkpoint_every_evaluations": spec.checkpoint_every_evaluations,
         "checkpoint_replay_buffer": spec.checkpoint_replay_buffer,
         "grid_keys": list(spec.grid),
+        "seeds": list(spec.seeds),
     }
-    # One grid_search per axis: Tune expands the product and shows each axis as a column.
+    search = spec.search
+    metric = search.objective if search else keys.BEST_METRIC
+    optuna = search is not None and search.algorithm == "optuna"
+    # One grid_search per axis: Tune expands the product and shows each axis as a column. A searcher takes
+    # no grid: Optuna's single algorithm and environment are constants, and its Repeater gives the seeds.
+    axes = {
+        "algorithm": list(spec.algorithm_labels),
+        "environment": list(spec.environment_labels),
+        **spec.grid,
+        **({} if optuna else {"seed": list(spec.seeds)}),
+    }
     param_space = {
-        "algorithm": tune.grid_search(list(spec.algorithm_labels)),
-        "environment": tune.grid_search(list(spec.environment_labels)),
-        **{key: tune.grid_search(values) for key, values in spec.grid.items()},
-        "seed": tune.grid_search(list(spec.seeds)),
+        **{key: values[0] if optuna else tune.grid_search(values) for key, values in axes.items()},
         "run": run_settings,
     }
     scheduler = None
-    if spec.search:
-        param_space["search"] = {key: _distribution(dist) for key, dist in spec.search.space.items()}
-        if spec.search.scheduler == "asha":
+    if search:
+        param_space["search"] = {key: _distribution(dist) for key, dist in search.space.items()}
+        if search.scheduler == "asha":
             from ray.tune.schedulers import ASHAScheduler
 
             # Its metric and mode are the TuneConfig's.
             scheduler = ASHAScheduler(
                 time_attr=keys.ENV_STEPS,
                 max_t=spec.budget_env_steps,
-                grace_period=spec.search.grace_period_env_steps or spec.eval_interval_env_steps,
-                reduction_factor=spec.search.reduction_factor,
+                grace_period=search.grace_period_env_steps or spec.eval_interval_env_steps,
+                reduction_factor=search.reduction_factor,
             )
     return tune.Tuner(
         trainable,
         param_space=param_space,
         tune_config=tune.TuneConfig(
-            metric=keys.BEST_METRIC,
+            metric=metric,
             mode=keys.BEST_MODE,
-            num_samples=spec.search.num_samples if spec.search else 1,
+            search_alg=_optuna_search(spec, metric) if optuna else None,
+            num_samples=(search.num_samples * (len(spec.seeds) if optuna else 1)) if search else 1,
             scheduler=scheduler,
             max_concurrent_trials=spec.max_concurrent_trials,
             trial_dirname_creator=_trial_dirname,
@@ -235,6 +245,16 @@ def _new_tuner(spec: ExperimentSpec, trainable, storage_path: str, verbose: int)
     )
 
 
+def _optuna_search(spec: ExperimentSpec, metric: str):
+    """Optuna's TPE (its sampler seeded with the file's first seed), each point repeated once per seed."""
+    from optuna.samplers import TPESampler
+    from ray.tune.search import Repeater
+    from ray.tune.search.optuna import OptunaSearch
+
+    searcher = OptunaSearch(metric=metric, mode=keys.BEST_MODE, sampler=TPESampler(seed=spec.seeds[0]))
+    return Repeater(searcher, repeat=len(spec.seeds), set_index=True)
+
+
 def _distribution(dist: dict[str, Any]):
     ((kind, args),) = dist.items()
     if kind == "choice":
@@ -246,7 +266,7 @@ def _distribution(dist: dict[str, Any]):
 
 def _trial_dirname(trial) -> str:
     config = trial.config
-    slug = safe_label(f"{config['algorithm']}_{config['environment']}_seed{config['seed']}")
+    slug = safe_label(f"{config['algorithm']}_{config['environment']}_seed{trial_seed(config)}")
     return f"{slug[:80]}_{trial.trial_id}"
 
 
@@ -282,12 +302,13 @@ def train_trial(config: dict[str, Any], trials: dict[str, dict[str, Any]]) -> No
     budget, interval = run["budget_env_steps"], run["eval_interval_env_steps"]
     reported = keys.trial_keys(algo_config)
     algo = algo_config.build_algo()
-    evaluations = 0
+    evaluations, curve = 0, []
     checkpoint = tune.get_checkpoint()
     if checkpoint is not None:
         with checkpoint.as_directory() as directory:
             algo.restore_from_path(directory)
-            evaluations = json.loads((Path(directory) / RUNNER_STATE_FILE).read_text())["evaluations"]
+            state = json.loads((Path(directory) / RUNNER_STATE_FILE).read_text())
+            evaluations, curve = state["evaluations"], state["curve"]
     node_id = ray.get_runtime_context().get_node_id()
     env_steps = int(algo.metrics.peek((ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME), default=0))
     try:
@@ -302,9 +323,12 @@ def train_trial(config: dict[str, Any], trials: dict[str, dict[str, Any]]) -> No
             started = time.perf_counter()
             evaluation = algo.evaluate()
             evaluations += 1
+            eval_return = keys.finite_or_nan(evaluation[ENV_RUNNER_RESULTS].get(EPISODE_RETURN_MEAN))
+            curve.append([env_steps, eval_return])
             values = {
                 **since_report.values(),
-                keys.EVAL_RETURN: keys.finite_or_nan(evaluation[ENV_RUNNER_RESULTS].get(EPISODE_RETURN_MEAN)),
+                keys.EVAL_RETURN: eval_return,
+                keys.AUC_TO_DATE: keys.finite_or_nan(auc_normalised(*zip(*curve, strict=True), env_steps)),
                 keys.EVALUATION_S: time.perf_counter() - started,
                 keys.EVALUATIONS: evaluations,
                 keys.NODE_ID: node_id,
@@ -315,7 +339,7 @@ def train_trial(config: dict[str, Any], trials: dict[str, dict[str, Any]]) -> No
             target = run.get("eval_stop_at_return")
             reached = target is not None and values[keys.EVAL_RETURN] >= target  # NaN (no episode) never does
             if evaluations % run["checkpoint_every_evaluations"] == 0 or env_steps >= budget or reached:
-                _report_with_checkpoint(algo, metrics, evaluations)
+                _report_with_checkpoint(algo, metrics, {"evaluations": evaluations, "curve": curve})
             else:
                 tune.report(metrics)
             if reached:
@@ -324,11 +348,12 @@ def train_trial(config: dict[str, Any], trials: dict[str, dict[str, Any]]) -> No
         algo.stop()
 
 
-def _report_with_checkpoint(algo, metrics: dict[str, Any], evaluations: int) -> None:
+def _report_with_checkpoint(algo, metrics: dict[str, Any], runner_state: dict[str, Any]) -> None:
+    """Reports with a checkpoint: the algorithm and the runner's own state (evaluations so far, the curve)."""
     directory = Path(tempfile.mkdtemp(prefix="soc_rllib_checkpoint_"))
     try:
         algo.save_to_path(directory)
-        (directory / RUNNER_STATE_FILE).write_text(json.dumps({"evaluations": evaluations}))
+        (directory / RUNNER_STATE_FILE).write_text(json.dumps(runner_state))
         tune.report(metrics, checkpoint=tune.Checkpoint.from_directory(str(directory)))
     finally:
         shutil.rmtree(directory, ignore_errors=True)

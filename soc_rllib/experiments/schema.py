@@ -23,6 +23,9 @@ from soc_rllib.experiments.algorithm_registry import ALGORITHMS
 
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 DISTRIBUTIONS = ("choice", "uniform", "loguniform", "randint")
+SEARCH_ALGORITHMS = ("random", "optuna")
+OBJECTIVES = ("eval_return", "auc_to_date")
+"""What a search maximises, as each trial reports it: the last evaluation's return, or the normalised AUC so far."""
 
 
 class SpecError(ValueError):
@@ -225,8 +228,14 @@ class Scheduler(Section):
 
 
 class Search(Section):
-    """A sampled space on top of the grid (Tune's random search), with an optional early-stopping scheduler."""
+    """A sampled space: Tune's random search on top of the grid, or Optuna's TPE; an optional early-stopping scheduler.
 
+    ``objective`` is the metric both the search algorithm and the scheduler maximise. With ``optuna`` each
+    sampled point trains once per seed and TPE learns from the mean over the seeds.
+    """
+
+    algorithm: one_of("search algorithm", list(SEARCH_ALGORITHMS)) = "random"
+    objective: one_of("objective", list(OBJECTIVES)) = "eval_return"
     num_samples: PositiveInt = 1
     space: dict[str, Distribution]
     scheduler: Scheduler = Scheduler(type="none")

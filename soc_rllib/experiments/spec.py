@@ -36,10 +36,12 @@ SMOKE_DEFAULTS = {"budget_env_steps": 2000, "evaluation": {"interval_env_steps":
 
 @dataclass(frozen=True)
 class Search:
-    """A sampled search space on top of the grid, with an optional early-stopping scheduler."""
+    """A sampled search space (random on top of the grid, or Optuna's TPE), with an optional early-stopping scheduler."""
 
     num_samples: int
     space: dict[str, dict[str, Any]]
+    algorithm: str = "random"
+    objective: str = "eval_return"
     scheduler: str = "none"
     grace_period_env_steps: int | None = None
     reduction_factor: float = 2.0
@@ -114,7 +116,7 @@ def parse_spec(document: Any, *, source: str = "<spec>", smoke: bool = False) ->
         source, "environments", [env.label or environment_label(env.name, env.env_config) for env in environments]
     )
     budget = file.budget_env_steps
-    search = _search(source, file.search, names, budget)
+    search = _search(source, file, names)
     auc_versus = file.report.auc_versus
     if auc_versus is not None and not any(auc_versus in env.env_config for env in environments):
         raise SpecError(f"{source}: report.auc_versus: {auc_versus!r} is not an env_config key of any environment")
@@ -203,20 +205,42 @@ def _environment(source: str, where: str, entry: schema.Environment) -> schema.E
     return entry.model_copy(update={"env_config": env_config})
 
 
-def _search(source: str, search: schema.Search | None, algorithm_names: list[str], budget: int) -> Search | None:
+def _search(source: str, file: schema.ExperimentFile, algorithm_names: list[str]) -> Search | None:
+    search, budget = file.search, file.budget_env_steps
     if search is None:
         return None
     _check_training_keys(source, "search.space", search.space, algorithm_names)
     grace = search.scheduler.grace_period_env_steps
     if grace is not None and grace > budget:
         raise SpecError(f"{source}: search.scheduler.grace_period_env_steps: {grace} exceeds budget_env_steps={budget}")
+    if search.algorithm == "optuna":
+        _check_optuna(source, file)
     return Search(
         num_samples=search.num_samples,
         space={key: {dist.kind: dist.values} for key, dist in search.space.items()},
+        algorithm=search.algorithm,
+        objective=search.objective,
         scheduler=search.scheduler.type,
         grace_period_env_steps=grace,
         reduction_factor=search.scheduler.reduction_factor,
     )
+
+
+def _check_optuna(source: str, file: schema.ExperimentFile) -> None:
+    """TPE models one objective over one space: one algorithm, one environment, every axis in the space."""
+    where = f"{source}: search.algorithm: optuna"
+    if len(file.algorithms) > 1 or len(file.environments) > 1:
+        raise SpecError(
+            f"{where} searches one algorithm on one environment (got {len(file.algorithms)} algorithms, "
+            f"{len(file.environments)} environments); write one file per pair, so that each search is compared alike"
+        )
+    if file.grid:
+        keys = ", ".join(file.grid)
+        raise SpecError(f"{where} samples every setting: move the grid keys ({keys}) into search.space as choices")
+    try:
+        import optuna  # noqa: F401
+    except ImportError:
+        raise SpecError(f"{where} needs the optuna package: pip install 'soc-rllib[search]'") from None
 
 
 def _expand(algorithms, algorithm_labels, environments, environment_labels, seeds, common, grid) -> list[Trial]:

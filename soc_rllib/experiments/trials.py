@@ -54,7 +54,18 @@ def trial_key(algorithm: str, environment: str, seed: int) -> str:
     return f"{algorithm} | {environment} | seed={seed}"
 
 
+REPEAT_INDEX = "__trial_index__"
+"""Tune's ``Repeater`` numbers the trials of one sampled point with it: the seed's index in the file's seeds."""
+
+
+def trial_seed(config: Mapping[str, Any]) -> int:
+    """A Tune trial's seed: a grid axis, or (an Optuna search) the seed its repeat index names."""
+    if "seed" in config:
+        return config["seed"]
+    return config["run"]["seeds"][config[REPEAT_INDEX]]
+
+
 def trial_key_of(config: Mapping[str, Any]) -> str:
     """The planned trial a Tune trial's config (its ``params.json``) points at: its grid axes name it."""
     point = {key: config[key] for key in config["run"]["grid_keys"]}
-    return trial_key(algorithm_label(config["algorithm"], point), config["environment"], config["seed"])
+    return trial_key(algorithm_label(config["algorithm"], point), config["environment"], trial_seed(config))

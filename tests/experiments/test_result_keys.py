@@ -99,7 +99,15 @@ def test_soc_family_reports_its_own_trained_counter_options_and_mechanisms():
     assert values[keys.ENV_STEPS_TRAINED] == 640 and values[keys.REPLAY_RATIO] == pytest.approx(640 / 400)
     # The buffer's size at the report (the last iteration's), not a mean.
     assert (values[keys.REPLAY_BUFFER_ENV_STEPS], values[keys.REPLAY_BUFFER_EPISODES]) == (390, 9)
-    set_by_the_runner = {keys.EVAL_RETURN, keys.EVALUATION_S, keys.EVALUATIONS, keys.TRIAL_KEY, keys.NODE_ID, keys.PID}
+    set_by_the_runner = {
+        keys.EVAL_RETURN,
+        keys.AUC_TO_DATE,
+        keys.EVALUATION_S,
+        keys.EVALUATIONS,
+        keys.TRIAL_KEY,
+        keys.NODE_ID,
+        keys.PID,
+    }
     assert set(values) | set_by_the_runner == set(keys.trial_keys(config))
 
 

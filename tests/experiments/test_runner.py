@@ -21,6 +21,7 @@ from tensorboardX.proto import event_pb2
 from soc_rllib.algorithms.soc.columns import INTER_Q_LOSS, INTRA_Q_LOSS, POLICY_LOSS, TERMINATION_LOSS
 from soc_rllib.experiments import SpecError, build_report, load_spec, run_experiment
 from soc_rllib.experiments import result_keys as keys
+from soc_rllib.experiments.metrics import auc_normalised
 from soc_rllib.experiments.report import TRIALS_FILE, load_experiment
 from soc_rllib.experiments.runner import TUNER_STATE_FILE, write_spec
 from soc_rllib.experiments.trial_config import build_algorithm_config
@@ -102,6 +103,55 @@ def test_resume_skips_finished_trials_and_finishes_the_rest(ray_session, tmp_pat
     assert not experiment.missing and len(experiment.runs) == 4
     assert all(group.n_planned == len(group.complete) == 2 for group in summary.report.groups)
     assert (experiment_dir / "report.md").is_file() and (experiment_dir / "report.csv").is_file()
+
+
+TINY_OPTUNA = (
+    TINY.replace("name: tiny", "name: tiny_optuna")
+    .replace("algorithms: [OC, SOC]", "algorithms: [OC]")
+    .replace("max_concurrent_trials: 1", "max_concurrent_trials: 2")
+    + """search:
+  algorithm: optuna
+  objective: auc_to_date
+  num_samples: 2
+  space:
+    lr: {loguniform: [0.0001, 0.001]}
+    num_options: {choice: [2, 3]}
+"""
+)
+
+
+def test_an_interrupted_optuna_search_resumes_with_every_point_on_every_seed(ray_session, tmp_path):
+    spec_path = tmp_path / "tiny_optuna.yaml"
+    spec_path.write_text(TINY_OPTUNA)
+    storage = tmp_path / "results"
+    experiment_dir = storage / "tiny_optuna"
+    env = {**os.environ, "RAY_ADDRESS": ray_session.get_runtime_context().gcs_address}
+    command = [sys.executable, "-m", "soc_rllib.cli", "tune", str(spec_path), "--storage", str(storage)]
+    interrupt_after_first_finished_trial(command, experiment_dir, env)
+    finished_before = {path: path.read_text() for path in experiment_dir.glob("*/result.json") if path.read_text()}
+    assert list(experiment_dir.glob("searcher-state-*.pkl")), "Tune keeps the searcher's state to resume it"
+
+    summary = run_experiment(spec_path, storage=storage, resume=True, verbose=0)
+
+    assert summary.num_errors == 0
+    points = {}
+    for directory in experiment_dir.glob("OC_*"):
+        params = json.loads((directory / "params.json").read_text())
+        lines = [json.loads(line) for line in (directory / "result.json").read_text().splitlines() if line.strip()]
+        assert lines[-1][keys.ENV_STEPS] >= BUDGET
+        steps = [line[keys.ENV_STEPS] for line in lines]
+        returns = [line[keys.EVAL_RETURN] for line in lines]
+        # The objective at each report is the normalised AUC of the curve so far.
+        for n, line in enumerate(lines, start=1):
+            assert line[keys.AUC_TO_DATE] == pytest.approx(auc_normalised(steps[:n], returns[:n], steps[n - 1]))
+        seed = params["run"]["seeds"][params["__trial_index__"]]
+        points.setdefault(json.dumps(params["search"], sort_keys=True), []).append(seed)
+    assert sorted(map(sorted, points.values())) == [[0, 1], [0, 1]]  # two sampled points, each on both seeds
+    for path, text in finished_before.items():
+        if json.loads(text.splitlines()[-1])[keys.ENV_STEPS] >= BUDGET:
+            assert path.read_text() == text, f"{path.parent.name} was run again"
+    rows = [group for group in summary.report.groups if group.runs]
+    assert len(rows) == 2 and all(len(group.complete) == 2 for group in rows)
 
 
 @pytest.mark.parametrize(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import re
+import sys
 from pathlib import Path
 
 import pytest
@@ -22,6 +23,9 @@ VALID = {
     "budget_env_steps": 2000,
     "evaluation": {"interval_env_steps": 500, "episodes": 3},
 }
+
+
+LR_SPACE = {"lr": {"loguniform": [1e-4, 1e-3]}}
 
 
 def with_changes(**changes):
@@ -117,6 +121,14 @@ def test_a_preset_sets_the_domain_hyperparameters():
         ({"search": {"space": {"lr": {"uniform": [0.1, 0.01]}}}}, ["search.space.lr.uniform", "low < high"]),
         ({"search": {"space": {"top_k": {"choice": [2, 5]}}}}, ["search values {'top_k': 5}", "top_k"]),
         ({"search": {"space": {"lr": {"uniform": [0.1, 0.2]}}, "scheduler": {"type": "pbt"}}}, ["scheduler.type"]),
+        ({"search": {"algorithm": "hyperopt", "space": LR_SPACE}}, ["search.algorithm", "'hyperopt'", "optuna"]),
+        ({"search": {"objective": "return", "space": LR_SPACE}}, ["search.objective", "'return'", "auc_to_date"]),
+        ({"search": {"algorithm": "optuna", "space": LR_SPACE}}, ["search.algorithm: optuna", "2 algorithms"]),
+        (
+            {"algorithms": ["SOC"], "environments": ["MiniGrid-Empty-5x5-v0"], "grid": {"top_k": [2, 3]}}
+            | {"search": {"algorithm": "optuna", "space": LR_SPACE}},
+            ["search.algorithm: optuna", "(top_k)", "search.space"],
+        ),
         ({"report": {"auc_versus": "num_rooms"}}, ["report.auc_versus", "num_rooms"]),
         ({"resources": {"num_gpus": 1}}, ["resources", "'num_gpus'"]),
         ({"checkpoint": {"replay_buffer": "no"}}, ["checkpoint.replay_buffer", "true", "false"]),
@@ -129,6 +141,28 @@ def test_bad_input_names_the_key_and_what_is_allowed(changes, expected):
     assert message.startswith("bad.yaml: ")
     for part in expected:
         assert part in message
+
+
+def optuna_search_file(**search):
+    return with_changes(
+        algorithms=["SOC"],
+        environments=["MiniGrid-Empty-5x5-v0"],
+        search={"algorithm": "optuna", "objective": "auc_to_date", "num_samples": 3, "space": LR_SPACE, **search},
+    )
+
+
+def test_an_optuna_search_trains_each_point_on_every_seed_and_maximises_its_objective():
+    spec = parse_spec(optuna_search_file())
+    assert (spec.search.algorithm, spec.search.objective) == ("optuna", "auc_to_date")
+    assert spec.num_trials == 3 * 2  # three sampled points, each on seeds 0 and 1
+    assert parse_spec(with_changes(search={"space": LR_SPACE})).search.algorithm == "random"  # the default
+    assert parse_spec(with_changes(search={"space": LR_SPACE})).search.objective == "eval_return"
+
+
+def test_an_optuna_search_without_optuna_installed_says_what_to_install(monkeypatch):
+    monkeypatch.setitem(sys.modules, "optuna", None)  # import optuna raises ImportError
+    with pytest.raises(SpecError, match=re.escape("pip install 'soc-rllib[search]'")):
+        parse_spec(optuna_search_file(), source="bad.yaml")
 
 
 def test_a_missing_required_key_is_named():

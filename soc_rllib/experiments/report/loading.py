@@ -13,7 +13,7 @@ import numpy as np
 
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments import storage
-from soc_rllib.experiments.trials import algorithm_label, trial_key_of
+from soc_rllib.experiments.trials import algorithm_label, trial_key_of, trial_seed
 
 SPEC_FILE = "experiment_spec.json"
 PARAMS_FILE = "params.json"
@@ -171,7 +171,7 @@ def _read_run(directory: Path, planned: Mapping[str, dict[str, Any]]) -> TrialRu
         "trial_key": key,
         "algorithm": params["algorithm"],
         "environment": params["environment"],
-        "seed": params["seed"],
+        "seed": trial_seed(params),
     }
     if params.get("search"):  # each random-search sample is a row of its own
         trial = {**trial, "algorithm": algorithm_label(trial["algorithm"], params["search"])}
