@@ -199,6 +199,8 @@ EXPECTED_TRIALS = {
     "reacher.yaml": 2 * 1 * 10,
     "ablation_sharing.yaml": 7 * 1 * 10,
     "search_options_im_topk.yaml": 3 * 2 * 3 * 3,
+    "search_doorkey_soc.yaml": 24 * 2,
+    "search_doorkey_oc.yaml": 24 * 2,
     "study_doorkey_screen.yaml": 6 * 1 * 3,
     "study_schedule_screen.yaml": 3 * 1 * 3,
     "study_termination_screen.yaml": 4 * 1 * 3,
