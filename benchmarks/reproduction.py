@@ -27,7 +27,7 @@ from scipy import stats
 
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments import run_experiment
-from soc_rllib.experiments.metrics import ALPHA
+from soc_rllib.experiments.metrics import ALPHA, welch_p_value
 from soc_rllib.experiments.report import (
     METRIC_AUC,
     METRIC_V,
@@ -53,8 +53,12 @@ MINIGRID = {
     "reproduction_doorkey": "DoorKey-6x6",
 }
 """The MiniGrid table's experiments and the column (environment label) each one fills."""
-MOVING_BANDITS_AUTHORS = tuple(f"reproduction_mb_authors_{goals}goals" for goals in (2, 5, 25))
+GOAL_COUNTS = (2, 5, 25)
+MOVING_BANDITS_AUTHORS = tuple(f"reproduction_mb_authors_{goals}goals" for goals in GOAL_COUNTS)
 """Figs 5-6 and 5-7 on the authors' task (issue 24), one experiment per goal count: each has its own budget."""
+NO_BOTTLENECK = "SOC top_k=4 (no bottleneck)"
+"""The causal row: SOC with every option reading every mechanism (top_k = num_mechanisms)."""
+AUC_VERSUS_GOALS_FIGURE = "moving_bandits_authors_auc.png"
 EXPERIMENTS = (*MINIGRID, "reproduction_moving_bandits", *MOVING_BANDITS_AUTHORS, "reproduction_reacher")
 ROWS = ("A2C", "OC", "A2C-RIM", "SOC", "PPO-LSTM")
 """The MiniGrid table's rows: the thesis's order, then the PPO-LSTM a user would run instead."""
@@ -88,6 +92,8 @@ class Loaded:
 
     name: str
     rows: dict[tuple[str, str, str], MetricRow]
+    samples: dict[tuple[str, str, str], list[float]]
+    """Per (environment, row, metric): the value of each complete seed."""
     budget: float
     evaluation: str
     seeds: list
@@ -112,6 +118,11 @@ def load(name: str, results: Path = RESULTS) -> Loaded | None:
     return Loaded(
         name=name,
         rows=rows,
+        samples={
+            (group.environment, group.algorithm, metric): group.samples(metric)
+            for group in groups
+            for metric in METRICS
+        },
         budget=experiment.budget_env_steps,
         evaluation=evaluation_mode(experiment.eval_explore),
         seeds=sorted({trial.get("seed") for trial in experiment.planned}),
@@ -231,6 +242,88 @@ def bandits_and_reacher_tables(loaded: dict[str, Loaded | None]) -> list[str]:
     return lines
 
 
+def welch_cell(a: list[float], b: list[float]) -> str:
+    """Mean difference a - b and Welch's p, or '—' with fewer than two seeds on a side."""
+    a, b = [x for x in a if math.isfinite(x)], [x for x in b if math.isfinite(x)]
+    if len(a) < 2 or len(b) < 2:
+        return "—"
+    return f"{sum(a) / len(a) - sum(b) / len(b):+.2f} (p={welch_p_value(a, b):.2f})"
+
+
+def lead(experiment: Loaded, environment: str, first: str, second: str, metric: str) -> str:
+    """``first``'s lead over ``second`` in ``metric`` over their complete seeds, with Welch's p."""
+    samples = experiment.samples
+    return welch_cell(samples.get((environment, first, metric), []), samples.get((environment, second, metric), []))
+
+
+def moving_bandits_authors_tables(loaded: dict[str, Loaded | None]) -> list[str]:
+    """Figs 5-6 and 5-7 on the authors' task: every row's V and AUC per goal count, then SOC - OC and the causal row."""
+    lines = [
+        "| goals | budget (env steps) | row | V (n) | AUC, normalised | AUC, raw |",
+        "|---|---|---|---|---|---|",
+    ]
+    gaps = [
+        "| goals | SOC - OC, AUC (Welch p) | SOC - OC, V (Welch p) | SOC - no bottleneck, AUC (Welch p) |",
+        "|---|---|---|---|",
+    ]
+    for goals, name in zip(GOAL_COUNTS, MOVING_BANDITS_AUTHORS, strict=True):
+        experiment = loaded[name]
+        if experiment is None:
+            lines.append(f"| {goals} | | `{name}` not run yet | | | |")
+            continue
+        environment = f"authors-{goals}"
+        for algorithm in ("SOC", "OC", NO_BOTTLENECK):
+            if (environment, algorithm, METRIC_V) not in experiment.rows:
+                continue
+            _, v_cell, auc, raw = _cells(experiment, environment, algorithm)
+            lines.append(f"| {goals} | {experiment.budget:,.0f} | {algorithm} | {v_cell} | {auc} | {raw} |")
+
+        gaps.append(
+            f"| {goals} | {lead(experiment, environment, 'SOC', 'OC', METRIC_AUC)} "
+            f"| {lead(experiment, environment, 'SOC', 'OC', METRIC_V)} "
+            f"| {lead(experiment, environment, 'SOC', NO_BOTTLENECK, METRIC_AUC)} |"
+        )
+    return [
+        *lines,
+        "",
+        "Fig. 5-7: SOC's lead, mean over seeds (complete runs only; '—': under two seeds a side).",
+        "",
+        *gaps,
+        "",
+    ]
+
+
+def auc_versus_goals_figure(loaded: dict[str, Loaded | None], path: Path) -> bool:
+    """Fig. 5-7's figure: normalised AUC (mean ± std over seeds) against the number of goals; False if no data."""
+    series = {}
+    for goals, name in zip(GOAL_COUNTS, MOVING_BANDITS_AUTHORS, strict=True):
+        experiment = loaded[name]
+        for algorithm in ("SOC", "OC", NO_BOTTLENECK):
+            row = experiment.rows.get((f"authors-{goals}", algorithm, METRIC_AUC)) if experiment else None
+            if row is not None and math.isfinite(row.mean):
+                series.setdefault(algorithm, []).append((goals, row.mean, row.std if math.isfinite(row.std) else 0.0))
+    if not series:
+        return False
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(figsize=(5, 3.5))
+    for offset, (algorithm, points) in zip((-0.03, 0.0, 0.03), series.items(), strict=False):
+        goals, means, stds = zip(*points, strict=True)
+        axes.errorbar([g * (1 + offset) for g in goals], means, yerr=stds, marker="o", capsize=3, label=algorithm)
+    axes.set(xscale="log", xticks=GOAL_COUNTS, xlabel="goals (1 true, the rest distractors)", ylabel="normalised AUC")
+    axes.set_xticklabels([str(goals) for goals in GOAL_COUNTS])
+    axes.set_ylim(0, 1)
+    axes.set_title("Moving Bandits, the authors' task: AUC vs goals", fontsize=10)
+    axes.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+    return True
+
+
 def protocol_table(loaded: dict[str, Loaded | None]) -> list[str]:
     """Per experiment: budget, seeds, evaluation, trials complete, trial hours."""
     lines = [
@@ -255,9 +348,10 @@ def protocol_table(loaded: dict[str, Loaded | None]) -> list[str]:
 
 def figure_list(loaded: dict[str, Loaded | None]) -> list[str]:
     """A link to every collected report figure: the learning curves, Moving Bandits' AUC against goals."""
-    return [f"- [`{figure}`]({figure})" for name in EXPERIMENTS if loaded[name] for figure in loaded[name].figures] or [
-        "None collected yet."
-    ]
+    figures = [figure for name in EXPERIMENTS if loaded[name] for figure in loaded[name].figures]
+    if any(loaded[name] for name in MOVING_BANDITS_AUTHORS):
+        figures.append(AUC_VERSUS_GOALS_FIGURE)  # drawn by `tables` from the same files
+    return [f"- [`{figure}`]({figure})" for figure in figures] or ["None collected yet."]
 
 
 def results_tables(loaded: dict[str, Loaded | None]) -> str:
@@ -273,6 +367,9 @@ def results_tables(loaded: dict[str, Loaded | None]) -> str:
             "## SOC against OC",
             "",
             *bandits_and_reacher_tables(loaded),
+            "### Moving Bandits as the authors ran it (Figs 5-6, 5-7; issue 24)",
+            "",
+            *moving_bandits_authors_tables(loaded),
             "## Figures",
             "",
             *figure_list(loaded),
@@ -357,6 +454,10 @@ def main(argv: list[str] | None = None) -> int:
         for directory in args.experiments:
             print(collect(directory))
         return 0
+    if not args.check:
+        auc_versus_goals_figure(
+            {name: load(name) for name in MOVING_BANDITS_AUTHORS}, RESULTS / AUC_VERSUS_GOALS_FIGURE
+        )
     stale = []
     for path, text in generated_files().items():
         if path.read_text() != text:

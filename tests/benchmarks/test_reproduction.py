@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from soc_rllib.experiments import RunSummary, build_report
+from soc_rllib.experiments.metrics import welch_p_value
 
 SCRIPT = Path(__file__).parents[2] / "benchmarks" / "reproduction.py"
 _spec = importlib.util.spec_from_file_location("reproduction", SCRIPT)
@@ -121,3 +122,37 @@ def test_the_chain_stops_at_an_incomplete_experiment_and_resumes_it(tmp_path, mo
         ("reproduction_multiroom", True),
         ("reproduction_doorkey", False),
     ]
+
+
+def loaded_bandits(samples_by_row: dict[str, list[float]], goals: int = 5) -> dict:
+    """The authors' Moving Bandits experiments with only ``goals`` collected: per row and seed, V = AUC = the value."""
+    environment = f"authors-{goals}"
+    rows, samples = {}, {}
+    v, normalised, raw = reproduction.METRICS
+    for algorithm, row_values in samples_by_row.items():
+        for metric in (v, normalised, raw):
+            values = [value * 150 for value in row_values] if metric == raw else row_values  # 150k env steps
+            mean, std = float(np.mean(values)), float(np.std(values, ddof=1)) if len(values) > 1 else float("nan")
+            rows[(environment, algorithm, metric)] = reproduction.MetricRow(
+                environment, algorithm, metric, mean, std, len(values), 5, False
+            )
+            samples[(environment, algorithm, metric)] = values
+    experiment = reproduction.Loaded(
+        f"reproduction_mb_authors_{goals}goals", rows, samples, 150000.0, "sampled", [0, 1, 2], 15, 15, 0.0, [], []
+    )
+    return {name: (experiment if name == experiment.name else None) for name in reproduction.MOVING_BANDITS_AUTHORS}
+
+
+def test_fig_5_7_gives_socs_lead_over_oc_and_the_causal_row_with_welchs_p(tmp_path):
+    soc, oc, open_row = [0.6, 0.7, 0.8], [0.3, 0.4, 0.2], [0.5]
+    loaded = loaded_bandits({"SOC": soc, "OC": oc, reproduction.NO_BOTTLENECK: open_row})
+    lines = reproduction.moving_bandits_authors_tables(loaded)
+    assert "| 2 | | `reproduction_mb_authors_2goals` not run yet | | | |" in lines
+    assert "| 5 | 150,000 | SOC | 0.70 ± 0.10 (3) | 0.70 ± 0.10 | 105 ± 15 |" in lines
+    (gap,) = [line for line in lines if line.startswith("| 5 | +")]
+    p = welch_p_value(soc, oc)
+    assert gap == f"| 5 | +0.40 (p={p:.2f}) | +0.40 (p={p:.2f}) | — |"  # one seed of the causal row: no test
+    figure = tmp_path / "auc.png"
+    assert reproduction.auc_versus_goals_figure(loaded, figure) and figure.stat().st_size > 0
+    nothing = {name: None for name in reproduction.MOVING_BANDITS_AUTHORS}
+    assert not reproduction.auc_versus_goals_figure(nothing, tmp_path / "none.png")
