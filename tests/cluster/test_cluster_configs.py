@@ -12,6 +12,7 @@ import ray
 import yaml
 
 from soc_rllib.experiments import load_spec
+from soc_rllib.experiments.storage import is_uri
 
 REPO = Path(__file__).parents[2]
 CLUSTER = REPO / "cluster"
@@ -43,6 +44,8 @@ def test_the_launcher_config_passes_rays_validation():
     (package_dir,) = [target for target, source in config["file_mounts"].items() if source == "."]
     assert f"pip install --quiet -e {package_dir}" in setup
     assert SHARED_MOUNT in setup
+    profiles = {node["node_config"].get("IamInstanceProfile", {}).get("Name") for node in [head, *workers]}
+    assert len(profiles) == 1 and None not in profiles, "every node needs the bucket's credentials"
 
 
 def test_rays_validation_rejects_a_broken_launcher_config():
@@ -55,7 +58,8 @@ def test_rays_validation_rejects_a_broken_launcher_config():
 # ------------------------------------------------------------------ KubeRay: no CRD schema offline
 
 
-def check_pod_template(template: dict, where: str, claims: set[str]) -> list[str]:
+def check_pod_template(template: dict, where: str, claims: set[str], object_storage: bool = False) -> list[str]:
+    """Images, limits, and the storage: the shared claim at /mnt/shared, or (object storage) credentials."""
     problems = []
     spec = template.get("spec", {})
     volumes = {volume["name"]: volume for volume in spec.get("volumes", [])}
@@ -69,6 +73,11 @@ def check_pod_template(template: dict, where: str, claims: set[str]) -> list[str
         limits = container.get("resources", {}).get("limits", {})
         if "cpu" not in limits or "memory" not in limits:
             problems.append(f"{where}: container {container.get('name')} needs cpu and memory limits")
+        if object_storage:
+            secrets = [source["secretRef"] for source in container.get("envFrom", []) if "secretRef" in source]
+            if not spec.get("serviceAccountName") and not secrets:
+                problems.append(f"{where}: object storage needs a serviceAccountName (an IAM role) or a secret's keys")
+            continue
         mounts = {mount["mountPath"]: mount["name"] for mount in container.get("volumeMounts", [])}
         volume = volumes.get(mounts.get(SHARED_MOUNT, ""), {})
         claim = volume.get("persistentVolumeClaim", {}).get("claimName")
@@ -77,7 +86,7 @@ def check_pod_template(template: dict, where: str, claims: set[str]) -> list[str
     return problems
 
 
-def check_ray_cluster_spec(spec: dict, where: str, claims: set[str]) -> list[str]:
+def check_ray_cluster_spec(spec: dict, where: str, claims: set[str], object_storage: bool = False) -> list[str]:
     problems = []
     if spec.get("rayVersion") != ray.__version__:
         problems.append(f"{where}.rayVersion: {spec.get('rayVersion')!r}, the package is tested with {ray.__version__}")
@@ -95,7 +104,7 @@ def check_ray_cluster_spec(spec: dict, where: str, claims: set[str]) -> list[str
         replicas_ok = group.get("minReplicas", 0) <= group.get("replicas", 0) <= group.get("maxReplicas", -1)
         if name != "headGroupSpec" and not replicas_ok:
             problems.append(f"{where}.{name}: needs minReplicas <= replicas <= maxReplicas")
-        problems += check_pod_template(group.get("template", {}), f"{where}.{name}.template", claims)
+        problems += check_pod_template(group.get("template", {}), f"{where}.{name}.template", claims, object_storage)
     if groups[0][1] and groups[0][1].get("rayStartParams", {}).get("num-cpus") != "0":
         problems.append(f"{where}.headGroupSpec: num-cpus must be '0' so that trials run on the workers")
     return problems
@@ -111,15 +120,19 @@ def check_kuberay(documents: dict[str, dict], claims: set[str]) -> list[str]:
             problems += check_ray_cluster_spec(document.get("spec", {}), f"{file}: spec", claims)
         elif kind == "RayJob":
             spec = document.get("spec", {})
-            problems += check_ray_cluster_spec(spec.get("rayClusterSpec", {}), f"{file}: spec.rayClusterSpec", claims)
             words = shlex.split(spec.get("entrypoint", ""))
+            storage = words[words.index("--storage") + 1] if "--storage" in words[:-1] else ""
+            object_storage = is_uri(storage)
             if words[:2] != ["soc-rllib", "tune"] or len(words) < 3:
                 problems.append(f"{file}: spec.entrypoint must be `soc-rllib tune FILE ...`, got {words}")
             else:
                 load_spec(REPO / words[2])  # the experiment file exists in the image and is valid
-                storage = words[words.index("--storage") + 1] if "--storage" in words else ""
-                if not storage.startswith(SHARED_MOUNT):
-                    problems.append(f"{file}: spec.entrypoint --storage must be on {SHARED_MOUNT}, got {storage!r}")
+                if not storage.startswith(SHARED_MOUNT) and not object_storage:
+                    problems.append(
+                        f"{file}: spec.entrypoint --storage must be on {SHARED_MOUNT} or a bucket URI, got {storage!r}"
+                    )
+            cluster = spec.get("rayClusterSpec", {})
+            problems += check_ray_cluster_spec(cluster, f"{file}: spec.rayClusterSpec", claims, object_storage)
             if spec.get("shutdownAfterJobFinishes") is not True:
                 problems.append(f"{file}: spec.shutdownAfterJobFinishes must be true (no idle cluster left behind)")
         else:
@@ -127,8 +140,11 @@ def check_kuberay(documents: dict[str, dict], claims: set[str]) -> list[str]:
     return problems
 
 
+KUBERAY_MANIFESTS = ("raycluster.yaml", "rayjob.yaml", "rayjob-s3.yaml")
+
+
 def kuberay_documents() -> dict[str, dict]:
-    return {name: yaml.safe_load((KUBERAY / name).read_text()) for name in ("raycluster.yaml", "rayjob.yaml")}
+    return {name: yaml.safe_load((KUBERAY / name).read_text()) for name in KUBERAY_MANIFESTS}
 
 
 def shared_claims() -> set[str]:
@@ -142,11 +158,23 @@ def test_the_kuberay_manifests_pass_the_schema_check():
     assert check_kuberay(documents, shared_claims()) == []
     assert {document["kind"] for document in documents.values()} == {"RayCluster", "RayJob"}
     assert "minigrid_table.yaml" in documents["rayjob.yaml"]["spec"]["entrypoint"]
+    assert "--storage s3://" in documents["rayjob-s3.yaml"]["spec"]["entrypoint"]
+    account = yaml.safe_load((KUBERAY / "serviceaccount.yaml").read_text())
+    heads = documents["rayjob-s3.yaml"]["spec"]["rayClusterSpec"]["headGroupSpec"]["template"]["spec"]
+    assert account["kind"] == "ServiceAccount" and heads["serviceAccountName"] == account["metadata"]["name"]
 
 
 def test_the_image_is_rays_image_of_the_tested_version():
     base = re.search(r"^FROM (\S+)", (KUBERAY / "Dockerfile").read_text(), re.MULTILINE).group(1)
     assert base == f"rayproject/ray:{ray.__version__}-py311-cpu"
+
+
+def drop_the_workers_credentials(documents: dict[str, dict]) -> None:
+    """rayjob-s3.yaml's workers with neither a service account nor a secret: they could not write a checkpoint."""
+    template = documents["rayjob-s3.yaml"]["spec"]["rayClusterSpec"]["workerGroupSpecs"][0]["template"]["spec"]
+    del template["serviceAccountName"]
+    for container in template["containers"]:
+        del container["envFrom"]
 
 
 @pytest.mark.parametrize(
@@ -159,6 +187,9 @@ def test_the_image_is_rays_image_of_the_tested_version():
             {"num-cpus": 0}), "KubeRay takes strings"),
         (lambda docs: docs["raycluster.yaml"]["spec"]["headGroupSpec"]["template"]["spec"]["volumes"].clear(),
          "/mnt/shared must mount"),
+        (lambda docs: docs["rayjob-s3.yaml"]["spec"].update(entrypoint="soc-rllib tune tune_configs/smoke.yaml"
+                                                                       " --storage results"), "or a bucket URI"),
+        (drop_the_workers_credentials, "object storage needs"),
     ],
 )  # fmt: skip
 def test_the_schema_check_catches_broken_manifests(break_it, expected):
