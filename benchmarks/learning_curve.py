@@ -18,6 +18,7 @@ from pathlib import Path
 import ray
 
 from soc_rllib import OCConfig, SOCConfig
+from soc_rllib.algorithms.threads import set_learner_threads
 
 ALGORITHMS = {"soc": SOCConfig, "oc": OCConfig}
 
@@ -59,6 +60,7 @@ def main() -> None:
         .evaluation(evaluation_interval=1, evaluation_duration=args.eval_episodes, evaluation_duration_unit="episodes")
         .debugging(seed=args.seed)
     )
+    set_learner_threads(config)  # as the Tune runner does in each trial's process
     algo = config.build_algo()
     args.out.mkdir(parents=True, exist_ok=True)
     curve_path = args.out / f"{name}.csv"

@@ -22,6 +22,7 @@ from typing import Any
 
 from ray import tune
 
+from soc_rllib.algorithms.threads import set_learner_threads
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.metrics import auc_normalised
 from soc_rllib.experiments.planning import plan
@@ -301,6 +302,7 @@ def train_trial(config: dict[str, Any], trials: dict[str, dict[str, Any]]) -> No
     trial, run, algo_config = _trial_config(config, trials)
     budget, interval = run["budget_env_steps"], run["eval_interval_env_steps"]
     reported = keys.trial_keys(algo_config)
+    set_learner_threads(algo_config)  # this process is the trial's: its Learner runs here unless num_learners > 0
     algo = algo_config.build_algo()
     evaluations, curve = 0, []
     checkpoint = tune.get_checkpoint()

@@ -366,3 +366,15 @@ def test_the_readme_table_of_departures_matches_the_presets():
         row = next((line for line in readme.splitlines() if line.startswith(f"| `{key}` |")), None)
         assert row is not None, f"README lists no row for {key}"
         assert str(departure.value).strip('"') in row, (key, row)
+
+
+def test_building_in_the_users_process_leaves_its_torch_threads_alone(ray_session):
+    """With num_learners=0 the Learner lives in the caller's process: its thread count is the caller's."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        algo = fast_config().build_algo()
+        algo.stop()
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)

@@ -19,7 +19,7 @@ from ray.rllib.utils.annotations import override
 
 from soc_rllib.algorithms.a2c import losses
 from soc_rllib.algorithms.tensor_ops import masked_mean
-from soc_rllib.algorithms.threads import use_learner_threads
+from soc_rllib.algorithms.threads import set_threads_in_learner_actor
 
 MEAN_ADVANTAGE_KEY = "mean_advantage"
 MEAN_VALUE_KEY = "mean_value"
@@ -30,7 +30,7 @@ class A2CTorchLearner(TorchLearner):
 
     @override(TorchLearner)
     def build(self) -> None:
-        use_learner_threads(self.config)
+        set_threads_in_learner_actor(self.config)
         super().build()
 
     @override(TorchLearner)

@@ -40,7 +40,7 @@ from soc_rllib.algorithms.soc.columns import (
     TERMINATION_MARGIN,
 )
 from soc_rllib.algorithms.tensor_ops import masked_mean
-from soc_rllib.algorithms.threads import use_learner_threads
+from soc_rllib.algorithms.threads import set_threads_in_learner_actor
 from soc_rllib.algorithms.validation import check_learner_device
 
 COMPONENTS = ("critic", "actor", "termination")
@@ -217,7 +217,7 @@ class SOCTorchLearner(TorchLearner):
     @override(TorchLearner)
     def build(self) -> None:
         check_learner_device(self.config)
-        use_learner_threads(self.config)
+        set_threads_in_learner_actor(self.config)
         super().build()
         self.module.foreach_module(
             lambda _, module: module.make_target_networks() if isinstance(module, TargetNetworkAPI) else None
