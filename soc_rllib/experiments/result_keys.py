@@ -59,6 +59,7 @@ from ray.rllib.utils.metrics import (
     TRAINING_ITERATION_TIMER,
 )
 from ray.tune.result import TIME_TOTAL_S, TIMESTEPS_TOTAL
+from ray.tune.utils import flatten_dict
 
 from soc_rllib.algorithms.a2c.a2c import A2CConfig
 from soc_rllib.algorithms.a2c.a2c_learner import MEAN_ADVANTAGE_KEY, MEAN_VALUE_KEY
@@ -252,7 +253,7 @@ class IntervalMetrics:
         self._sampled += sampled
         learners = result.get(LEARNER_RESULTS, {})
         trained = float(learners.get(ALL_MODULES, {}).get(NUM_ENV_STEPS_TRAINED, 0))
-        module = flatten(learners.get(DEFAULT_MODULE_ID, {}))
+        module = flatten_dict(dict(learners.get(DEFAULT_MODULE_ID, {})), delimiter="/")  # mechanisms nest per option
         for name in self._learner:
             self._add(LEARNER_PREFIX + name, module.get(name), trained)
         options = result.get(OPTION_STATS, {})
@@ -295,17 +296,6 @@ class IntervalMetrics:
             ENV_STEPS_PER_S: self._sampled / self._train_s if self._train_s > 0 else math.nan,
             **means,
         }
-
-
-def flatten(metrics: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """``{"a": {"b": 1}}`` -> ``{"a/b": 1}``: SOC's active mechanisms are nested per option."""
-    flat: dict[str, Any] = {}
-    for name, value in metrics.items():
-        if isinstance(value, Mapping):
-            flat.update(flatten(value, f"{prefix}{name}/"))
-        else:
-            flat[f"{prefix}{name}"] = value
-    return flat
 
 
 def finite_or_nan(value: Any) -> float:

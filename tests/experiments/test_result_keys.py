@@ -22,6 +22,7 @@ from ray.rllib.utils.metrics import (
     REPLAY_BUFFER_RESULTS,
     TIMERS,
 )
+from ray.tune.utils import flatten_dict
 
 from soc_rllib import A2CConfig, OCConfig, PPOLSTMConfig, SACRecurrentConfig
 from soc_rllib.algorithms.soc.columns import NUM_TRANSITIONS_TRAINED_LIFETIME, OPTION_STATS
@@ -131,7 +132,7 @@ def learner_names_logged(config, iterations: int = 3) -> tuple[set[str], set[str
         learner, options = set(), set()
         for _ in range(iterations):
             result = algo.train()
-            flat = keys.flatten(result.get(LEARNER_RESULTS, {}).get(DEFAULT_MODULE_ID, {}))
+            flat = flatten_dict(dict(result.get(LEARNER_RESULTS, {}).get(DEFAULT_MODULE_ID, {})), delimiter="/")
             learner |= {name for name in flat if not name.startswith(RLLIB_BOOKKEEPING_PREFIXES)}
             options |= set(result.get(OPTION_STATS, {}))
         return learner, options
