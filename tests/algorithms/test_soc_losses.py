@@ -14,8 +14,9 @@ from pathlib import Path
 import pytest
 import torch
 
-from soc_rllib.algorithms import tensor_ops
+from soc_rllib.algorithms import target_networks, tensor_ops
 from soc_rllib.algorithms.soc import losses as L
+from soc_rllib.algorithms.soc import policy_over_options
 
 T = torch.tensor
 
@@ -41,7 +42,8 @@ def imported_modules(module) -> set[str]:
 
 def test_losses_module_imports_only_torch_and_its_tensor_helpers():
     plain = {"__future__", "collections.abc", "dataclasses", "torch"}
-    assert imported_modules(L) <= plain | {tensor_ops.__name__}, imported_modules(L)
+    for module in (L, policy_over_options, target_networks):
+        assert imported_modules(module) <= plain | {tensor_ops.__name__}, imported_modules(module)
     assert imported_modules(tensor_ops) <= plain, imported_modules(tensor_ops)
 
 
@@ -82,7 +84,7 @@ def test_masked_mean_rejects_float_mask_and_shape_mismatch():
 
 
 # --------------------------------------------------------------------------- #
-# Option values and option probabilities
+# Option values
 # --------------------------------------------------------------------------- #
 
 
@@ -96,34 +98,6 @@ def test_option_values_expectation_under_given_option_probs():
     probs = T([[0.5, 0.5, 0.0], [0.0, 0.0, 1.0]])
     # row 0: 0.5*1 + 0.5*3 = 2; row 1: 1*(-2) = -2
     assert close(L.option_values(q, probs), [2.0, -2.0])
-
-
-def test_epsilon_greedy_option_probs():
-    q = T([[1.0, 3.0, 2.0]])
-    # greedy option 1 gets 1 - 0.3 + 0.3/3 = 0.8, others 0.3/3 = 0.1
-    assert close(L.epsilon_greedy_option_probs(q, 0.3), [[0.1, 0.8, 0.1]])
-    # expectation: 0.1*1 + 0.8*3 + 0.1*2 = 2.7
-    assert close(L.option_values(q, L.epsilon_greedy_option_probs(q, 0.3)), [2.7])
-
-
-def test_boltzmann_option_probs():
-    q = T([[0.0, math.log(3.0)]])
-    # T=1: exp(0)=1, exp(ln 3)=3 -> [1/4, 3/4]
-    assert close(L.boltzmann_option_probs(q, 1.0), [[0.25, 0.75]])
-    # T=0.5: exp(0)=1, exp(2 ln 3)=9 -> [1/10, 9/10]
-    assert close(L.boltzmann_option_probs(q, 0.5), [[0.1, 0.9]])
-    with pytest.raises(ValueError, match="temperature"):
-        L.boltzmann_option_probs(q, 0.0)
-
-
-def test_policy_over_options_probs_picks_the_configured_distribution():
-    q = T([[0.0, math.log(3.0)]])
-    # epsilon-greedy, epsilon 0.2: greedy option 1 gets 0.8 + 0.2/2 = 0.9; the temperature is ignored
-    assert close(L.policy_over_options_probs(q, "epsilon_greedy", 0.2, 1.0), [[0.1, 0.9]])
-    # Boltzmann, T=1: [1/4, 3/4]; epsilon is ignored
-    assert close(L.policy_over_options_probs(q, "boltzmann", 0.2, 1.0), [[0.25, 0.75]])
-    with pytest.raises(ValueError, match="selection"):
-        L.policy_over_options_probs(q, "greedy", 0.2, 1.0)
 
 
 # --------------------------------------------------------------------------- #
@@ -422,125 +396,6 @@ def test_alpha_loss_per_option_alpha_over_valid_steps():
     L.alpha_loss(log_alpha, expected_log_pi, target_entropy=0.5, mask=T([True, True, False])).backward()
     # grad_i = -(E[log pi]_i + 0.5) / 2 valid steps: -(-0.693147 + 0.5) / 2 = 0.096574, -(-2 + 0.5) / 2 = 0.75
     assert close(log_alpha.grad, [0.0965736, 0.75, 0.0], atol=1e-6)
-
-
-# --------------------------------------------------------------------------- #
-# Polyak averaging
-# --------------------------------------------------------------------------- #
-
-
-@pytest.mark.parametrize("use_foreach", [True, False])
-def test_polyak_update_tau_half(monkeypatch, use_foreach):
-    if not use_foreach:
-        monkeypatch.delattr(torch, "_foreach_lerp_", raising=False)
-    target = [torch.nn.Parameter(T([0.0, 0.0])), torch.nn.Parameter(T([[4.0]]))]
-    online = [torch.nn.Parameter(T([2.0, 4.0])), torch.nn.Parameter(T([[0.0]]))]
-    L.polyak_update(target, online, tau=0.5)
-    # 0.5*online + 0.5*target
-    assert close(target[0].data, [1.0, 2.0])
-    assert close(target[1].data, [[2.0]])
-    L.polyak_update(target, online, tau=0.5)
-    # 0.5*[2, 4] + 0.5*[1, 2] = [1.5, 3]; 0.5*0 + 0.5*2 = 1
-    assert close(target[0].data, [1.5, 3.0])
-    assert close(target[1].data, [[1.0]])
-    # online untouched, no graph built
-    assert close(online[0].data, [2.0, 4.0])
-    assert target[0].grad_fn is None
-
-
-def test_polyak_update_default_tau_is_small_step_towards_online():
-    target = [torch.zeros(3)]
-    L.polyak_update(target, [torch.ones(3)])
-    # 0.005*1 + 0.995*0
-    assert close(target[0], [0.005, 0.005, 0.005])
-
-
-def test_polyak_update_on_modules_and_integer_buffers():
-    online = torch.nn.Linear(2, 1)
-    target = torch.nn.Linear(2, 1)
-    with torch.no_grad():
-        online.weight.fill_(1.0)
-        online.bias.fill_(1.0)
-        target.weight.fill_(3.0)
-        target.bias.fill_(3.0)
-    L.polyak_update(target.parameters(), online.parameters(), tau=0.25)
-    # 0.25*1 + 0.75*3 = 2.5
-    assert close(target.weight.data, [[2.5, 2.5]])
-    assert close(target.bias.data, [2.5])
-    int_target, int_online = [T([0])], [T([7])]
-    L.polyak_update(int_target, int_online, tau=0.25)
-    assert int_target[0].item() == 7
-
-
-def test_polyak_update_rejects_mismatch():
-    with pytest.raises(ValueError, match="2 target tensors but 1"):
-        L.polyak_update([torch.zeros(1), torch.zeros(1)], [torch.zeros(1)])
-    with pytest.raises(ValueError, match="tau"):
-        L.polyak_update([torch.zeros(1)], [torch.zeros(1)], tau=1.5)
-
-
-# --------------------------------------------------------------------------- #
-# Option selection and call-and-return
-# --------------------------------------------------------------------------- #
-
-N_SAMPLES = 3000
-
-
-def _q_greedy_option_1(n: int = N_SAMPLES) -> torch.Tensor:
-    return T([0.0, 1.0, 0.5]).expand(n, 3)
-
-
-def test_sampled_options_of_one_hot_probs_are_the_hot_option():
-    probs = T([[[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]], [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]])
-    options = L.sample_options(probs)
-    assert options.shape == (2, 2)
-    assert options.dtype == torch.long
-    assert options.tolist() == [[1, 0], [2, 0]]
-
-
-def test_sampled_epsilon_greedy_options_follow_their_probabilities():
-    q = _q_greedy_option_1()
-    torch.manual_seed(0)
-    uniform = torch.bincount(L.sample_options(L.epsilon_greedy_option_probs(q, 1.0)), minlength=3) / N_SAMPLES
-    # each option ~ 1/3 (std ~ 0.009 with 3000 samples)
-    assert torch.all((uniform > 0.29) & (uniform < 0.38)), uniform
-    options = L.sample_options(L.epsilon_greedy_option_probs(q, 0.3))
-    # greedy option 1: 0.7 + 0.3/3 = 0.8 (std ~ 0.007)
-    assert 0.76 < (options == 1).float().mean() < 0.84
-    assert L.sample_options(L.epsilon_greedy_option_probs(q, 0.0)).eq(1).all()
-
-
-def test_sampled_boltzmann_options_follow_their_probabilities():
-    q = T([0.0, math.log(3.0)]).expand(N_SAMPLES, 2)
-    torch.manual_seed(0)
-    options = L.sample_options(L.boltzmann_option_probs(q, 1.0))
-    # P(option 1) = 3/4 (std ~ 0.008)
-    assert 0.71 < (options == 1).float().mean() < 0.79
-
-
-def test_sample_termination_extremes():
-    torch.manual_seed(0)
-    assert not L.sample_termination(torch.zeros(100)).any()
-    assert L.sample_termination(torch.ones(100)).all()
-    half = L.sample_termination(torch.full((N_SAMPLES,), 0.5)).float().mean()
-    assert 0.45 < half < 0.55
-
-
-def test_call_and_return_keeps_switches_and_restarts():
-    prev = T([0, 1, 2, 0])
-    beta_fired = T([False, True, False, True])
-    new = T([2, 2, 1, 1])
-    start = T([False, False, True, True])
-    # 0: beta did not fire -> keep 0; 1: fired -> new 2; 2: episode start -> new 1; 3: both -> new 1
-    assert L.call_and_return_option(prev, beta_fired, new, start).tolist() == [0, 2, 1, 1]
-
-
-def test_call_and_return_batched_over_time():
-    prev = T([[0, 0], [1, 1]])
-    fired = T([[False, True], [False, False]])
-    new = T([[3, 3], [2, 2]])
-    start = T([[False, False], [True, False]])
-    assert L.call_and_return_option(prev, fired, new, start).tolist() == [[0, 3], [2, 1]]
 
 
 # --------------------------------------------------------------------------- #

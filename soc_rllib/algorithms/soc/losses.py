@@ -1,4 +1,4 @@
-"""SOC losses and option-execution helpers as pure functions of tensors.
+"""SOC's losses as pure functions of tensors.
 
 Each function maps to one equation of the thesis (chapter 3.2, "OC with
 Entropy Maximization"); the docstrings cite it so the code can be read against
@@ -29,7 +29,7 @@ imported here: nothing of RLlib, so the module can be tested on its own.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 
 import torch
 from torch import Tensor
@@ -38,9 +38,6 @@ from soc_rllib.algorithms.tensor_ops import check_same_shape, masked_mean
 
 __all__ = [
     "alpha_loss",
-    "boltzmann_option_probs",
-    "call_and_return_option",
-    "epsilon_greedy_option_probs",
     "inter_q_loss",
     "inter_q_target_continuous",
     "inter_q_target_discrete",
@@ -51,10 +48,6 @@ __all__ = [
     "lambda_returns",
     "margin_loss",
     "option_values",
-    "policy_over_options_probs",
-    "polyak_update",
-    "sample_options",
-    "sample_termination",
     "termination_loss",
 ]
 
@@ -92,7 +85,7 @@ def _twin_squared_error_loss(predictions: Sequence[Tensor], target: Tensor, mask
 
 
 # --------------------------------------------------------------------------- #
-# Policy over options and option values
+# Option values
 # --------------------------------------------------------------------------- #
 
 
@@ -108,7 +101,7 @@ def option_values(q_psi: Tensor, option_probs: Tensor | None = None) -> Tensor:
     Args:
         q_psi: inter-option values, shape ``[*B, n_options]``.
         option_probs: optional distribution over options, shape ``[*B, n_options]``
-            (e.g. :func:`epsilon_greedy_option_probs`); ``None`` = greedy (max).
+            (e.g. ``policy_over_options.epsilon_greedy_option_probs``); ``None`` = greedy (max).
 
     Returns:
         ``V_psi``, shape ``[*B]``. Not detached: the caller decides.
@@ -117,63 +110,6 @@ def option_values(q_psi: Tensor, option_probs: Tensor | None = None) -> Tensor:
         return q_psi.max(dim=-1).values
     check_same_shape("option_probs", option_probs, "q_psi", q_psi)
     return (option_probs * q_psi).sum(dim=-1)
-
-
-def epsilon_greedy_option_probs(q_psi: Tensor, epsilon: float) -> Tensor:
-    """Probabilities of the epsilon-greedy policy over options on ``q_psi``.
-
-    ``pi_Omega(omega | s) = (1 - epsilon) [omega = argmax Q_psi(s, .)] + epsilon / |Omega|``.
-    Feed it to :func:`option_values` for the expected value under pi_Omega.
-
-    Args:
-        q_psi: shape ``[*B, n_options]`` (typically ``min(Q_psi1, Q_psi2)``).
-        epsilon: exploration probability in ``[0, 1]``.
-
-    Returns:
-        Shape ``[*B, n_options]``, rows summing to 1.
-    """
-    if not 0.0 <= epsilon <= 1.0:
-        raise ValueError(f"`epsilon` must be in [0, 1], got {epsilon}.")
-    n_options = q_psi.shape[-1]
-    greedy = torch.nn.functional.one_hot(q_psi.argmax(dim=-1), n_options).to(q_psi.dtype)
-    return (1.0 - epsilon) * greedy + epsilon / n_options
-
-
-def boltzmann_option_probs(q_psi: Tensor, temperature: float) -> Tensor:
-    """Probabilities of the Boltzmann (softmax) policy over options.
-
-    ``pi_Omega(omega | s) = exp(Q_psi(s, omega) / T) / sum_omega' exp(Q_psi(s, omega') / T)``.
-
-    Args:
-        q_psi: shape ``[*B, n_options]``.
-        temperature: ``T > 0``; small T approaches greedy, large T uniform.
-
-    Returns:
-        Shape ``[*B, n_options]``, rows summing to 1.
-    """
-    if temperature <= 0.0:
-        raise ValueError(f"`temperature` must be > 0, got {temperature}.")
-    return torch.softmax(q_psi / temperature, dim=-1)
-
-
-def policy_over_options_probs(q_psi: Tensor, selection: str, epsilon: float, temperature: float) -> Tensor:
-    """pi_Omega(. | s) of the configured policy over options, so acting and V_psi use one distribution.
-
-    Args:
-        q_psi: shape ``[*B, n_options]``.
-        selection: ``"epsilon_greedy"`` (:func:`epsilon_greedy_option_probs`) or
-            ``"boltzmann"`` (:func:`boltzmann_option_probs`).
-        epsilon: used by epsilon-greedy only.
-        temperature: used by Boltzmann only.
-
-    Returns:
-        Shape ``[*B, n_options]``, rows summing to 1.
-    """
-    if selection == "epsilon_greedy":
-        return epsilon_greedy_option_probs(q_psi, epsilon)
-    if selection == "boltzmann":
-        return boltzmann_option_probs(q_psi, temperature)
-    raise ValueError(f"`selection` must be 'epsilon_greedy' or 'boltzmann', got {selection!r}.")
 
 
 # --------------------------------------------------------------------------- #
@@ -535,105 +471,3 @@ def margin_loss(
     check_same_shape("terminated", terminated, "beta_next", beta_next)
     per_step = -margin * (beta_next.detach() - target_rate) * _not_terminated(terminated, beta_next)
     return masked_mean(per_step, mask)
-
-
-# --------------------------------------------------------------------------- #
-# Target networks
-# --------------------------------------------------------------------------- #
-
-
-def polyak_update(target_params: Iterable[Tensor], online_params: Iterable[Tensor], tau: float = 0.005) -> None:
-    """Polyak-average the target copies in place (thesis 3.2.5 and Algorithm 1).
-
-    ``psibar_i <- tau psi_i + (1 - tau) psibar_i`` (and the same for phi_i).
-    Algorithm 1 of the thesis prints ``psi_i <- tau psi_i (1 - tau) psi_i``: the
-    ``+`` and the bar of the target are lost there; this is the intended update.
-
-    Runs under ``torch.no_grad()`` and uses one batched ``torch._foreach_lerp_``
-    where available (``lerp(target, online, tau) = target + tau (online - target)``).
-    Non-floating tensors (e.g. integer buffers) are copied.
-
-    Args:
-        target_params: tensors of the target network, updated in place.
-        online_params: the matching tensors of the online network, same order.
-        tau: in ``[0, 1]``; 1 copies the online network, 0 leaves the target as is.
-    """
-    if not 0.0 <= tau <= 1.0:
-        raise ValueError(f"`tau` must be in [0, 1], got {tau}.")
-    targets = list(target_params)
-    onlines = list(online_params)
-    if len(targets) != len(onlines):
-        raise ValueError(
-            f"{len(targets)} target tensors but {len(onlines)} online tensors; pass the "
-            "parameters of two networks of the same architecture, in the same order."
-        )
-    with torch.no_grad():
-        float_targets, float_onlines = [], []
-        for target, online in zip(targets, onlines):
-            check_same_shape("target parameter", target, "online parameter", online)
-            if target.is_floating_point():
-                float_targets.append(target)
-                float_onlines.append(online)
-            else:
-                target.copy_(online)
-        if not float_targets:
-            return
-        if hasattr(torch, "_foreach_lerp_"):
-            torch._foreach_lerp_(float_targets, float_onlines, tau)
-        else:
-            for target, online in zip(float_targets, float_onlines):
-                target.lerp_(online, tau)
-
-
-# --------------------------------------------------------------------------- #
-# Option execution (call-and-return, thesis 3.2 and Algorithm 1)
-# --------------------------------------------------------------------------- #
-
-
-def sample_options(option_probs: Tensor) -> Tensor:
-    """Draw one option per state from pi_Omega, e.g. :func:`policy_over_options_probs`.
-
-    Args:
-        option_probs: shape ``[*B, n_options]``, rows summing to 1.
-
-    Returns:
-        Option indices, ``torch.long``, shape ``[*B]``.
-    """
-    flat_options = torch.multinomial(option_probs.reshape(-1, option_probs.shape[-1]), num_samples=1)
-    return flat_options.reshape(option_probs.shape[:-1])
-
-
-def sample_termination(beta: Tensor) -> Tensor:
-    """Sample the termination event ``b ~ Bernoulli(beta_omega(s))``.
-
-    Args:
-        beta: termination probabilities in ``[0, 1]``, shape ``[*B]``.
-
-    Returns:
-        Boolean, shape ``[*B]``; ``True`` where the option terminates.
-    """
-    return torch.rand(beta.shape, device=beta.device) < beta
-
-
-def call_and_return_option(
-    prev_option: Tensor, beta_fired: Tensor, new_option: Tensor, episode_start: Tensor
-) -> Tensor:
-    """Call-and-return option execution: the option that acts now.
-
-    Keep the previous option unless its termination fired in the current state
-    or a new episode starts; then take the option newly chosen by pi_Omega.
-
-    Args:
-        prev_option: omega_{t-1}, long ``[*B]`` (any value where an episode starts).
-        beta_fired: bool ``[*B]``, whether omega_{t-1} terminated at s_t.
-        new_option: the option pi_Omega chose at s_t, long ``[*B]``.
-        episode_start: bool ``[*B]``, True at the first step of an episode.
-
-    Returns:
-        omega_t, shape ``[*B]``.
-    """
-    check_same_shape("beta_fired", beta_fired, "prev_option", prev_option)
-    check_same_shape("new_option", new_option, "prev_option", prev_option)
-    check_same_shape("episode_start", episode_start, "prev_option", prev_option)
-    switch = beta_fired.to(torch.bool) | episode_start.to(torch.bool)
-    return torch.where(switch, new_option, prev_option)

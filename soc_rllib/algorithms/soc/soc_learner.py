@@ -39,6 +39,8 @@ from soc_rllib.algorithms.soc.columns import (
     TERMINATION_LOSS,
     TERMINATION_MARGIN,
 )
+from soc_rllib.algorithms.soc.policy_over_options import policy_over_options_probs
+from soc_rllib.algorithms.target_networks import polyak_update
 from soc_rllib.algorithms.tensor_ops import masked_mean
 from soc_rllib.algorithms.threads import set_threads_in_learner_actor
 from soc_rllib.algorithms.validation import check_learner_device
@@ -64,9 +66,7 @@ def option_value(q_psi: torch.Tensor, config) -> torch.Tensor:
     """
     if config.option_value == "max":
         return losses.option_values(q_psi)
-    probs = losses.policy_over_options_probs(
-        q_psi, config.option_selection, config.option_epsilon, config.option_temperature
-    )
+    probs = policy_over_options_probs(q_psi, config.option_selection, config.option_epsilon, config.option_temperature)
     return losses.option_values(q_psi, probs)
 
 
@@ -268,7 +268,7 @@ class SOCTorchLearner(TorchLearner):
         for module_id, module in self.module._rl_modules.items():
             module = module.unwrapped()
             for online, target in module.get_target_network_pairs():
-                losses.polyak_update(target.parameters(), online.parameters(), self.config.tau)
+                polyak_update(target.parameters(), online.parameters(), self.config.tau)
             selection = module.mechanism_selection()
             if selection is not None:
                 _, active = selection

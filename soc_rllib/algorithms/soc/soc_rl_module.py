@@ -27,7 +27,7 @@ from ray.rllib.core.rl_module.torch import TorchRLModule
 from ray.rllib.utils.annotations import override
 
 from soc_rllib.algorithms.network_settings import model_setting
-from soc_rllib.algorithms.soc import losses
+from soc_rllib.algorithms.soc import policy_over_options as pi_omega
 from soc_rllib.algorithms.soc.columns import (
     BETA,
     BETA_FIRED,
@@ -191,12 +191,12 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
         episode_start = previous == NO_OPTION
         beta_previous = beta.gather(-1, previous.clamp(min=0).unsqueeze(-1)).squeeze(-1)
         if explore:
-            ends = losses.sample_termination(beta_previous)
+            ends = pi_omega.sample_termination(beta_previous)
         else:
             ends = beta_previous > GREEDY_TERMINATION_THRESHOLD
         fired = ends & ~episode_start
         switched = fired | episode_start
-        option = losses.call_and_return_option(previous, fired, self._select_options(q_psi, explore), episode_start)
+        option = pi_omega.call_and_return_option(previous, fired, self._select_options(q_psi, explore), episode_start)
 
         dist_inputs, policy_state = self.policy.unroll(
             features.unsqueeze(1), option.unsqueeze(1), {"h": state["policy_h"], "c": state["policy_c"]}
@@ -227,10 +227,10 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
         if not explore:
             return q_psi.argmax(dim=-1)
         cfg = self.model_config
-        probs = losses.policy_over_options_probs(
+        probs = pi_omega.policy_over_options_probs(
             q_psi, cfg["option_selection"], cfg["option_epsilon"], cfg["option_temperature"]
         )
-        return losses.sample_options(probs)
+        return pi_omega.sample_options(probs)
 
     def _sample_actions(self, dist_inputs: torch.Tensor, explore: bool) -> torch.Tensor:
         if self.discrete:
