@@ -20,7 +20,7 @@ import torch
 from torch import nn
 
 from soc_rllib.models.encoders import make_encoder
-from soc_rllib.models.rim import GroupLinear, GroupLSTMCell
+from soc_rllib.models.layers import GroupLinear, GroupLSTMCell
 
 NUM_TWINS = 2  # trunk i serves Q_psi_i and Q_phi_i
 

@@ -12,7 +12,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from soc_rllib.models.rim import GroupLinear
+from soc_rllib.models.layers import GroupLinear
 
 # MiniGrid's 7x7 view: 2x2 convolutions and one 2x2 pooling reduce it to 1x1x64
 # (the architecture used for MiniGrid in the thesis's A2C/RIM code base).

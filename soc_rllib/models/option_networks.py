@@ -16,7 +16,8 @@ import torch
 from torch import nn
 
 from soc_rllib.models.encoders import make_encoder
-from soc_rllib.models.rim import GroupLinear, GroupLSTMCell, RIMCell
+from soc_rllib.models.layers import GroupLinear, GroupLSTMCell
+from soc_rllib.models.rim import RIMCell
 
 
 class OptionPolicy(nn.Module):

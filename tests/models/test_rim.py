@@ -6,16 +6,16 @@ from the equations (``reference_step``), in float64 so that agreement is tight.
 
 from __future__ import annotations
 
+import ast
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import torch
 from torch import nn
 
-from soc_rllib.models.rim import GroupLinear, GroupLSTMCell, IndexedGroupLinear, RIMCell
+from soc_rllib.models.layers import GroupLinear, GroupLSTMCell, IndexedGroupLinear
+from soc_rllib.models.rim import RIMCell
 
 IN = 10
 
@@ -546,12 +546,15 @@ def test_bad_call_arguments_raise_value_error():
         make_cell("standard").factored_state_all_options(torch.randn(2, IN))
 
 
-def test_rim_module_does_not_import_ray():
-    path = Path(__file__).resolve().parents[2] / "soc_rllib" / "models" / "rim.py"
-    code = (
-        "import importlib.util, sys\n"
-        f"spec = importlib.util.spec_from_file_location('rim_alone', {str(path)!r})\n"
-        "module = importlib.util.module_from_spec(spec); spec.loader.exec_module(module)\n"
-        "assert not any(m == 'ray' or m.startswith('ray.') for m in sys.modules), 'rim.py imports ray'\n"
-    )
-    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+def test_the_rim_modules_import_only_torch_and_each_other():
+    """rim.py, layers.py and the fused recurrence are plain PyTorch: nothing of RLlib or Ray."""
+    models = Path(__file__).resolve().parents[2] / "soc_rllib" / "models"
+    ours = {"soc_rllib.models.layers", "soc_rllib.models.option_rim_recurrence"}
+    for name in ("rim.py", "layers.py", "option_rim_recurrence.py"):
+        imported = set()
+        for node in ast.walk(ast.parse((models / name).read_text())):
+            if isinstance(node, ast.Import):
+                imported |= {alias.name for alias in node.names}
+            elif isinstance(node, ast.ImportFrom):
+                imported.add(node.module or "")
+        assert imported <= {"__future__", "math", "numbers", "torch"} | ours, (name, imported)
