@@ -4,8 +4,9 @@ A name is live when the library's module-level code (exports, registrations,
 constants), the benchmarks, the cluster scripts, the tune configs or the
 package's entry points refer to it, or when a live function or class does.
 What is left is dead code, or code only the tests call: both fail here.
-Methods are not checked one by one (RLlib and torch call many of them by
-name); a class is checked as a whole, with everything its body refers to.
+Methods of live classes are checked too: a method is live when live code
+refers to its name, or when a framework calls it (a dunder, an ``@override``
+of RLlib, a pydantic validator, or one of ``FRAMEWORK_METHODS``).
 """
 
 from __future__ import annotations
@@ -21,6 +22,17 @@ IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 # Reviewed exceptions, each with its reason: public API that only a user's own code calls.
 PUBLIC_API: dict[str, str] = {}
+FRAMEWORK_DECORATORS = {"override", "field_validator", "model_validator"}
+FRAMEWORK_METHODS = {
+    "forward": "torch.nn.Module.__call__ and autograd.Function.apply",
+    "backward": "autograd.Function",
+    "extra_repr": "torch.nn.Module.__repr__",
+    "on_trial_result": "Tune's Callback",
+    "build_env_to_module_connector": "RLlib's AlgorithmConfig (not decorated there)",
+    "build_learner_connector": "RLlib's AlgorithmConfig (not decorated there)",
+    "_get_obs": "gymnasium's MujocoEnv",
+}
+"""Method names a framework calls by name, with the caller."""
 
 
 def referenced_names(tree: ast.AST) -> set[str]:
@@ -85,10 +97,78 @@ def unreached_definitions(root: Path = ROOT) -> dict[str, str]:
     return {name: home for name, home in homes.items() if name not in live}
 
 
+def _decorator_names(function: ast.FunctionDef) -> set[str]:
+    names = set()
+    for decorator in function.decorator_list:
+        node = decorator.func if isinstance(decorator, ast.Call) else decorator
+        names.add(node.attr if isinstance(node, ast.Attribute) else getattr(node, "id", ""))
+    return names
+
+
+def unreached_methods(root: Path = ROOT) -> dict[str, str]:
+    """Methods of the live classes that neither live code nor a framework calls: ``Class.method`` -> home."""
+    unreached_top = unreached_definitions(root)
+    references = user_references(root)
+    methods: dict[str, tuple[set[str], str, bool]] = {}  # "Class.method" -> (refs, home, called by a framework)
+    for path in sorted((root / "soc_rllib").rglob("*.py")):
+        for statement in ast.parse(path.read_text()).body:
+            if isinstance(statement, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+                if statement.name in unreached_top:
+                    continue
+                if isinstance(statement, ast.FunctionDef | ast.AsyncFunctionDef):
+                    references |= referenced_names(statement)
+                    continue
+                for item in statement.body:
+                    if not isinstance(item, ast.FunctionDef | ast.AsyncFunctionDef):
+                        references |= referenced_names(item)
+                        continue
+                    hooked = (item.name.startswith("__") and item.name.endswith("__")) or bool(
+                        _decorator_names(item) & FRAMEWORK_DECORATORS
+                    )
+                    home = f"{path.relative_to(root)}:{item.lineno}"
+                    methods[f"{statement.name}.{item.name}"] = (referenced_names(item), home, hooked)
+                references |= {name for base in statement.bases for name in referenced_names(base)}
+            else:
+                references |= referenced_names(statement)
+    live: set[str] = set()
+    grown = True
+    while grown:
+        grown = False
+        for key, (refs, _, hooked) in methods.items():
+            name = key.split(".", 1)[1]
+            if key not in live and (hooked or name in FRAMEWORK_METHODS or name in references):
+                live.add(key)
+                references |= refs
+                grown = True
+    return {key: home for key, (_, home, _) in methods.items() if key not in live}
+
+
 def test_every_function_and_class_is_reached_from_user_code():
     unreached = unreached_definitions()
     listing = "\n".join(f"  {name} ({home})" for name, home in sorted(unreached.items()))
     assert not unreached, f"defined in soc_rllib but reached only from tests, or from nowhere:\n{listing}"
+
+
+def test_every_method_of_a_live_class_is_called_by_live_code_or_a_framework():
+    unreached = unreached_methods()
+    listing = "\n".join(f"  {name} ({home})" for name, home in sorted(unreached.items()))
+    assert not unreached, f"methods that only tests call, or nothing:\n{listing}"
+
+
+def test_the_method_scan_follows_calls_and_knows_the_framework_hooks(tmp_path):
+    package = tmp_path / "soc_rllib"
+    package.mkdir()
+    (package / "model.py").write_text(
+        "class Net:\n"
+        "    def forward(self):\n        return self.helper()\n\n"
+        "    def helper(self):\n        return 1\n\n"
+        "    def tested_only(self):\n        return 2\n\n"
+        "    @override(Base)\n    def hook(self):\n        return 3\n\n"
+        "NET = Net()\n"
+    )
+    (tmp_path / "tune_configs").mkdir()
+    (tmp_path / "pyproject.toml").write_text("")
+    assert set(unreached_methods(tmp_path)) == {"Net.tested_only"}
 
 
 def test_the_scan_finds_dead_and_test_only_functions_and_follows_calls(tmp_path):
