@@ -419,3 +419,15 @@ def test_learns_minigrid_empty_5x5(ray_session, core):
         assert returns[-1] >= LEARNING_THRESHOLD, f"untrained {untrained:.3f}, then {returns}"
     finally:
         algo.stop()
+
+
+def test_every_a2c_training_keyword_sets_the_attribute_of_its_name():
+    from inspect import signature
+
+    from soc_rllib.algorithms.config_keywords import RLLIB_KEYWORDS
+
+    keywords = [name for name in signature(A2CConfig.training).parameters if name not in RLLIB_KEYWORDS]
+    assert {"core", "lambda_", "entropy_coeff"} <= set(keywords)
+    for name in keywords:
+        marker = object()
+        assert getattr(A2CConfig().training(**{name: marker}), name) is marker, name

@@ -378,3 +378,18 @@ def test_building_in_the_users_process_leaves_its_torch_threads_alone(ray_sessio
         assert torch.get_num_threads() == 2
     finally:
         torch.set_num_threads(before)
+
+
+def test_every_training_keyword_sets_the_attribute_of_its_name():
+    from inspect import signature
+
+    from soc_rllib.algorithms.config_keywords import RLLIB_KEYWORDS
+    from soc_rllib.algorithms.soc.soc import MERGED_TRAINING_KEYWORDS
+
+    skipped = RLLIB_KEYWORDS | MERGED_TRAINING_KEYWORDS
+    keywords = [name for name in signature(SOCConfig.training).parameters if name not in skipped]
+    assert "num_options" in keywords and "store_buffer_in_checkpoints" in keywords
+    for name in keywords:
+        marker = object()
+        assert hasattr(SOCConfig(), name), f"{name} has no default in __init__"
+        assert getattr(SOCConfig().training(**{name: marker}), name) is marker, name

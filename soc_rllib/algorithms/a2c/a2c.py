@@ -32,6 +32,7 @@ from ray.rllib.utils.metrics import (
 from soc_rllib.algorithms.a2c.a2c_learner import A2CTorchLearner
 from soc_rllib.algorithms.a2c.a2c_rl_module import CORES, A2CTorchRLModule
 from soc_rllib.algorithms.a2c.rollout_batch import A2CRolloutBatcher
+from soc_rllib.algorithms.config_keywords import set_provided
 from soc_rllib.algorithms.network_settings import NETWORK_DEFAULTS, shared_model_config
 from soc_rllib.algorithms.presets import preset
 from soc_rllib.algorithms.validation import (
@@ -127,24 +128,9 @@ class A2CConfig(AlgorithmConfig):
             vf_loss_coeff: weight of the value loss.
             entropy_coeff: weight of the entropy bonus.
         """
+        keywords = dict(locals())
         super().training(**kwargs)
-        settings = {
-            "core": core,
-            "num_mechanisms": num_mechanisms,
-            "top_k": top_k,
-            "mechanism_hidden_size": mechanism_hidden_size,
-            "value_size": value_size,
-            "encoder_hidden_size": encoder_hidden_size,
-            "comm_num_heads": comm_num_heads,
-            "comm_key_size": comm_key_size,
-            "adam_epsilon": adam_epsilon,
-            "lambda_": lambda_,
-            "vf_loss_coeff": vf_loss_coeff,
-            "entropy_coeff": entropy_coeff,
-        }
-        for name, value in settings.items():
-            if value is not NotProvided:
-                setattr(self, name, value)
+        set_provided(self, keywords)
         return self
 
     @override(AlgorithmConfig)

@@ -48,6 +48,7 @@ from ray.rllib.utils.metrics import (
 from ray.rllib.utils.numpy import convert_to_numpy
 from ray.rllib.utils.serialization import deserialize_type
 
+from soc_rllib.algorithms.config_keywords import set_provided
 from soc_rllib.algorithms.network_settings import NETWORK_DEFAULTS, shared_model_config
 from soc_rllib.algorithms.presets import library_default, preset
 from soc_rllib.algorithms.soc.columns import (
@@ -75,6 +76,27 @@ logger = logging.getLogger(__name__)
 
 SHARING_MODES = ("JointP", "SepV", "SepComm")
 OPTION_SELECTIONS = ("epsilon_greedy", "boltzmann")
+MERGED_TRAINING_KEYWORDS = frozenset({"sharing", "replay_buffer_config"})
+"""``SOCConfig.training``'s keywords that are not set as they come (a tuple made, a dict merged)."""
+MODULE_SETTINGS = (
+    "num_options",
+    "state_abstraction",
+    "num_mechanisms",
+    "top_k",
+    "mechanism_hidden_size",
+    "value_size",
+    "critic_hidden_size",
+    "termination_hidden_size",
+    "option_selection",
+    "option_epsilon",
+    "option_temperature",
+    "alpha",
+    "target_entropy",
+    "termination_margin",
+    "target_option_duration",
+    "termination_bias_init",
+)
+"""The training settings the RLModule builds or acts from, passed to it through ``model_config``."""
 OPTION_VALUES = ("max", "policy")
 
 # Keys of SOC's part of its checkpoint state (beside RLlib's components).
@@ -292,46 +314,9 @@ class SOCConfig(AlgorithmConfig):
                 the original had; False keeps checkpoints small (networks, optimisers
                 and counters only) and a restored algorithm refills an empty buffer.
         """
+        keywords = dict(locals())
         super().training(**kwargs)
-        settings = {
-            "num_options": num_options,
-            "state_abstraction": state_abstraction,
-            "num_mechanisms": num_mechanisms,
-            "top_k": top_k,
-            "mechanism_hidden_size": mechanism_hidden_size,
-            "value_size": value_size,
-            "critic_hidden_size": critic_hidden_size,
-            "encoder_hidden_size": encoder_hidden_size,
-            "termination_hidden_size": termination_hidden_size,
-            "comm_num_heads": comm_num_heads,
-            "comm_key_size": comm_key_size,
-            "actor_lr": actor_lr,
-            "critic_lr": critic_lr,
-            "termination_lr": termination_lr,
-            "alpha_lr": alpha_lr,
-            "margin_lr": margin_lr,
-            "adam_epsilon": adam_epsilon,
-            "alpha": alpha,
-            "target_entropy": target_entropy,
-            "tau": tau,
-            "termination_margin": termination_margin,
-            "target_option_duration": target_option_duration,
-            "termination_bias_init": termination_bias_init,
-            "normalize_termination_advantage": normalize_termination_advantage,
-            "option_value": option_value,
-            "td_lambda": td_lambda,
-            "option_selection": option_selection,
-            "option_epsilon": option_epsilon,
-            "option_temperature": option_temperature,
-            "replay_ratio": replay_ratio,
-            "sequence_length": sequence_length,
-            "burn_in_length": burn_in_length,
-            "num_steps_sampled_before_learning_starts": num_steps_sampled_before_learning_starts,
-            "store_buffer_in_checkpoints": store_buffer_in_checkpoints,
-        }
-        for name, value in settings.items():
-            if value is not NotProvided:
-                setattr(self, name, value)
+        set_provided(self, keywords, skip=MERGED_TRAINING_KEYWORDS)
         if sharing is not NotProvided:
             self.sharing = tuple(sharing)
         if replay_buffer_config is not NotProvided:
@@ -432,24 +417,9 @@ class SOCConfig(AlgorithmConfig):
     def _model_config_auto_includes(self) -> dict[str, Any]:
         # The network's shape comes from the training settings: one source of truth.
         return super()._model_config_auto_includes | {
-            "num_options": self.num_options,
-            "state_abstraction": self.state_abstraction,
-            "num_mechanisms": self.num_mechanisms,
-            "top_k": self.top_k,
-            "mechanism_hidden_size": self.mechanism_hidden_size,
-            "value_size": self.value_size,
-            "critic_hidden_size": self.critic_hidden_size,
-            "termination_hidden_size": self.termination_hidden_size,
+            **{name: getattr(self, name) for name in MODULE_SETTINGS},
             **shared_model_config(self),
             "sharing": tuple(self.sharing),
-            "option_selection": self.option_selection,
-            "option_epsilon": self.option_epsilon,
-            "option_temperature": self.option_temperature,
-            "alpha": self.alpha,
-            "target_entropy": self.target_entropy,
-            "termination_margin": self.termination_margin,
-            "target_option_duration": self.target_option_duration,
-            "termination_bias_init": self.termination_bias_init,
         }
 
     @override(AlgorithmConfig)
