@@ -5,6 +5,7 @@
 #   cluster/local.sh up       start both nodes (fails if this cluster is already up)
 #   cluster/local.sh status   the nodes and resources (ray status)
 #   cluster/local.sh down     stop both nodes: only this cluster's processes, never another Ray on the machine
+#   cluster/local.sh kill-worker   SIGKILL the worker node (its raylet and all it started), as a preempted VM
 #
 # Each node has its own temp dir: on one machine, a shared one lets the worker's runtime-env
 # agent delete the job's working directory under the driver.
@@ -109,12 +110,36 @@ down() {
     echo "local cluster down"
 }
 
+kill_worker() {
+    if ! session_alive; then
+        echo "local cluster down" >&2
+        exit 3
+    fi
+    # The worker node's own processes name its temp dir; the workers and agents are its raylet's children.
+    local pids frontier
+    pids="$(ps -e -o pid=,sid=,args= | awk -v sid="$(cat "$SESSION_FILE")" -v dir="$STATE_DIR/ray-worker/" \
+        '$2 == sid && index($0, dir) { print $1 }')"
+    if [ -z "$pids" ]; then
+        echo "no worker node is running" >&2
+        exit 1
+    fi
+    frontier="$pids"
+    while [ -n "$frontier" ]; do
+        frontier="$(for pid in $frontier; do pgrep -P "$pid" || true; done)"
+        pids="$pids $frontier"
+    done
+    # shellcheck disable=SC2086  # one pid per word
+    kill -KILL $pids 2> /dev/null || true
+    echo "worker node killed: $(echo $pids | wc -w) processes"
+}
+
 case "${1:-}" in
     up) up ;;
     down) down ;;
     status) status ;;
+    kill-worker) kill_worker ;;
     *)
-        echo "usage: $0 up|down|status" >&2
+        echo "usage: $0 up|down|status|kill-worker" >&2
         exit 2
         ;;
 esac
