@@ -23,30 +23,23 @@ import numpy as np
 
 from soc_rllib.algorithms.soc.columns import POLICY_ENTROPY
 from soc_rllib.experiments import result_keys as keys
+from soc_rllib.experiments.metrics import first_at_or_above
 from soc_rllib.experiments.report import (
     METRIC_AUC,
     METRIC_V,
     build_report,
     export_small_files,
+    format_mean_std,
     load_experiment,
     run_metric,
     summarise,
 )
 
 
-def mean_std(values: list[float], decimals: int = 2) -> str:
-    finite = [v for v in values if math.isfinite(v)]
-    if not finite:
-        return "—"
-    std = np.std(finite, ddof=1) if len(finite) > 1 else float("nan")
-    spread = f" ± {std:.{decimals}f}" if math.isfinite(std) else ""
-    return f"{np.mean(finite):.{decimals}f}{spread}"
-
-
 def first_reaching(run, target: float) -> float:
     """Env steps of the first evaluation at or above ``target``; NaN if none."""
-    hits = np.flatnonzero(run.eval_return >= target)
-    return float(run.env_steps[hits[0]]) if hits.size else float("nan")
+    index = first_at_or_above(run.eval_return, target)
+    return float("nan") if index is None else float(run.env_steps[index])
 
 
 def study_table(experiment_dir: Path, target: float) -> str:
@@ -77,13 +70,13 @@ def study_table(experiment_dir: Path, target: float) -> str:
                     group.algorithm,
                     f"{len(runs)}/{group.n_planned}",
                     to_target,
-                    mean_std([run_metric(run, METRIC_V, budget) for run in runs]),
-                    mean_std([run_metric(run, METRIC_AUC, budget) for run in runs]),
-                    mean_std([run.last(keys.MEAN_OPTION_DURATION) for run in runs], 1),
-                    mean_std([run.last(keys.TERMINATION_RATE) for run in runs], 3),
-                    mean_std([run.last(keys.LEARNER_PREFIX + POLICY_ENTROPY) for run in runs]),
-                    mean_std([run.env_steps_per_s for run in runs], 0),
-                    mean_std([run.last(keys.WALL_CLOCK_S) / 60 for run in runs], 1),
+                    format_mean_std([run_metric(run, METRIC_V, budget) for run in runs]),
+                    format_mean_std([run_metric(run, METRIC_AUC, budget) for run in runs]),
+                    format_mean_std([run.last(keys.MEAN_OPTION_DURATION) for run in runs], ".1f"),
+                    format_mean_std([run.last(keys.TERMINATION_RATE) for run in runs], ".3f"),
+                    format_mean_std([run.last(keys.LEARNER_PREFIX + POLICY_ENTROPY) for run in runs]),
+                    format_mean_std([run.env_steps_per_s for run in runs], ".0f"),
+                    format_mean_std([run.last(keys.WALL_CLOCK_S) / 60 for run in runs], ".1f"),
                 ]
             )
             + " |"

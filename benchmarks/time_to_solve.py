@@ -29,7 +29,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import ray
 import torch
 import yaml
@@ -37,7 +36,8 @@ import yaml
 from soc_rllib.algorithms.ppo_lstm.ppo_lstm import MINIGRID_PPO_TRAINING
 from soc_rllib.experiments import load_spec, run_experiment
 from soc_rllib.experiments import result_keys as keys
-from soc_rllib.experiments.report import load_experiment
+from soc_rllib.experiments.metrics import first_at_or_above
+from soc_rllib.experiments.report import format_mean_std, load_experiment
 from soc_rllib.experiments.storage import safe_label
 from soc_rllib.experiments.trial_config import build_algorithm_config
 
@@ -100,12 +100,12 @@ def run_document(
 
 def first_reaching(curve: list[dict[str, float]], target: float) -> dict[str, float] | None:
     """The first evaluation at or above ``target``, with the evaluation seconds up to and including it; else None."""
-    evaluation_s = 0.0
-    for point in curve:
-        evaluation_s += point["evaluation_s"]
-        if point["eval_return"] >= target:  # NaN (no evaluation episode) never reaches it
-            return {"env_steps": point["env_steps"], "seconds": point["seconds"], "evaluation_s": evaluation_s}
-    return None
+    index = first_at_or_above([point["eval_return"] for point in curve], target)
+    if index is None:
+        return None
+    point = curve[index]
+    evaluation_s = sum(earlier["evaluation_s"] for earlier in curve[: index + 1])
+    return {"env_steps": point["env_steps"], "seconds": point["seconds"], "evaluation_s": evaluation_s}
 
 
 def curve_of(records) -> list[dict[str, float]]:
@@ -119,13 +119,6 @@ def curve_of(records) -> list[dict[str, float]]:
         }
         for record in records
     ]
-
-
-def mean_std(values: list[float], fmt: str) -> str:
-    """``mean ± sample std``; the mean alone for one value."""
-    if len(values) == 1:
-        return format(values[0], fmt)
-    return f"{format(np.mean(values), fmt)} ± {format(np.std(values, ddof=1), fmt)}"
 
 
 def row_table(runs: list[dict[str, Any]], seeds: list[int], target: float) -> list[str]:
@@ -155,9 +148,9 @@ def row_table(runs: list[dict[str, Any]], seeds: list[int], target: float) -> li
                 f"| {seed} | {hit['env_steps']:,.0f} | {hit['seconds']:.0f} | {hit['evaluation_s']:.0f} | {ran} |"
             )
     if reached:
-        steps = mean_std([hit["env_steps"] for hit in reached], ",.0f")
-        seconds = mean_std([hit["seconds"] for hit in reached], ".0f")
-        evaluation = mean_std([hit["evaluation_s"] for hit in reached], ".0f")
+        steps = format_mean_std([hit["env_steps"] for hit in reached], ",.0f")
+        seconds = format_mean_std([hit["seconds"] for hit in reached], ".0f")
+        evaluation = format_mean_std([hit["evaluation_s"] for hit in reached], ".0f")
         lines.append(
             f"| mean ± std ({len(reached)} of {len(seeds)} reached) | {steps} | {seconds} | {evaluation} | | | |"
         )

@@ -163,6 +163,15 @@ def mean_std(values: Sequence[float]) -> tuple[float, float, int]:
     return mean, std, n
 
 
+def first_at_or_above(values: Sequence[float], target: float) -> int | None:
+    """Index of the first value at or above ``target`` (an evaluation curve's first success); None if none.
+
+    NaN (an evaluation that finished no episode) never reaches it.
+    """
+    hits = np.flatnonzero(np.asarray(values, dtype=float) >= target)
+    return int(hits[0]) if hits.size else None
+
+
 def welch_p_value(a: Sequence[float], b: Sequence[float]) -> float:
     """Two-sided p-value of Welch's t-test between samples ``a`` and ``b`` (finite values).
 

@@ -173,3 +173,11 @@ def test_zero_variance_samples():
     assert bold_winner({"A": [1.0, 1.0, 1.0], "B": [0.0, 0.1, 0.2]}) == "A"
     # A constant best that does not stand out from a wide opponent is not bold.
     assert bold_winner({"A": [1.0, 1.0, 1.0], "B": [-3.0, 0.5, 4.0]}) is None
+
+
+def test_first_at_or_above_is_the_first_success_and_nan_never_reaches():
+    from soc_rllib.experiments.metrics import first_at_or_above
+
+    assert first_at_or_above([0.1, float("nan"), 0.8, 0.9], 0.8) == 2
+    assert first_at_or_above([float("nan"), 0.5], 0.8) is None
+    assert first_at_or_above([], 0.0) is None

@@ -377,3 +377,13 @@ def test_learning_curves_draw_each_seed_and_the_mean_within_the_returns_reached(
     assert np.nanmin(values) >= 0.0 and np.nanmax(values) <= max(SOC_A)
     mean_line = next(l for l in lines if l.get_label().startswith("SOC"))
     assert np.asarray(mean_line.get_ydata())[-1] == pytest.approx(mean(SOC_A))
+
+
+def test_format_mean_std_takes_the_finite_values_in_the_given_format():
+    from soc_rllib.experiments.report import format_mean_std
+
+    # mean 2, sample std sqrt(((1-2)^2 + (3-2)^2) / 1) = 1.414...
+    assert format_mean_std([1.0, 3.0, float("nan")]) == "2.00 ± 1.41"
+    assert format_mean_std([1234.0, 5678.0], ",.0f") == "3,456 ± 3,142"  # std 4444 / sqrt 2
+    assert format_mean_std([0.5]) == "0.50"
+    assert format_mean_std([float("nan")]) == "—"

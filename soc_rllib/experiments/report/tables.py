@@ -8,6 +8,8 @@ import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
+import numpy as np
+
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.report.figures import CURVE_POINTS
 from soc_rllib.experiments.report.loading import COMPLETE, SPEC_FILE, Experiment
@@ -63,6 +65,16 @@ def _decimals(values: Iterable[float]) -> int:
         return 2
     largest = max(finite)
     return int(min(4, max(1 - math.floor(math.log10(largest)), 2 if largest < 10 else 0)))
+
+
+def format_mean_std(values: Sequence[float], fmt: str = ".2f") -> str:
+    """``mean ± sample std`` of the finite values in format ``fmt``; the value alone for one, ``—`` for none."""
+    finite = [float(value) for value in values if math.isfinite(value)]
+    if not finite:
+        return MISSING_CELL
+    if len(finite) == 1:
+        return format(finite[0], fmt)
+    return f"{format(np.mean(finite), fmt)} ± {format(np.std(finite, ddof=1), fmt)}"
 
 
 def format_cell(row: MetricRow | None, decimals: int = 2) -> str:
