@@ -6,11 +6,13 @@
 #   cluster/local.sh status   the nodes and resources (ray status)
 #   cluster/local.sh down     stop both nodes: only this cluster's processes, never another Ray on the machine
 #   cluster/local.sh kill-worker   SIGKILL the worker node (its raylet and all it started), as a preempted VM
+#   cluster/local.sh add-worker    start a worker node again after kill-worker, as an autoscaler replaces one
 #
 # Each node has its own temp dir: on one machine, a shared one lets the worker's runtime-env
 # agent delete the job's working directory under the driver.
-# Every process of the cluster runs in one session (setsid) whose id is kept in
-# $SOC_RLLIB_CLUSTER_DIR/session, so that `down` stops exactly those processes.
+# Every process of the cluster runs in a session (setsid) of its own whose id is kept in
+# $SOC_RLLIB_CLUSTER_DIR/session (one line per session: the nodes of `up`, then one per
+# `add-worker`), so that `down` stops exactly those processes.
 # Settings: SOC_RLLIB_CLUSTER_DIR (default /tmp/soc_rllib_cluster), SOC_RLLIB_GCS_PORT (6380),
 # SOC_RLLIB_DASHBOARD_PORT (8265), SOC_RLLIB_AGENT_PORT (52401, and the next one),
 # SOC_RLLIB_CLIENT_PORT (6381); RAY (the ray executable; default: the repository's .venv).
@@ -34,14 +36,31 @@ session_alive() {
     [ -f "$SESSION_FILE" ] && [ -n "$(session_pids)" ]
 }
 
+session_ids() {
+    # The cluster's sessions, comma-separated (as pkill -s takes them).
+    paste -s -d, "$SESSION_FILE"
+}
+
 session_pids() {
     # Zombies (state Z) have exited already; they only wait to be reaped.
-    ps -e -o pid=,sid=,stat= | awk -v sid="$(cat "$SESSION_FILE")" '$2 == sid && $3 !~ /^Z/ { print $1 }'
+    ps -e -o pid=,sid=,stat= | awk -v sids="$(session_ids)" \
+        'BEGIN { split(sids, list, ","); for (i in list) wanted[list[i]] = 1 } ($2 in wanted) && $3 !~ /^Z/ { print $1 }'
+}
+
+start_worker() {
+    # A worker node of one CPU in a new session, its id appended to the session file.
+    setsid bash -c '
+        set -e
+        echo $$ >> "$0"
+        "$1" start --address="127.0.0.1:$2" --node-ip-address=127.0.0.1 --num-cpus=1 \
+            --dashboard-agent-listen-port="$(($4 + 1))" --temp-dir="$3/ray-worker" \
+            --disable-usage-stats >> "$3/worker.log" 2>&1
+    ' "$SESSION_FILE" "$RAY" "$GCS_PORT" "$STATE_DIR" "$AGENT_PORT" < /dev/null
 }
 
 up() {
     if session_alive; then
-        echo "local cluster already up (session $(cat "$SESSION_FILE")); run: $0 down" >&2
+        echo "local cluster already up (sessions $(session_ids)); run: $0 down" >&2
         exit 1
     fi
     mkdir -p "$STATE_DIR"
@@ -53,10 +72,8 @@ up() {
             --include-dashboard=true --dashboard-host=127.0.0.1 --dashboard-port="$3" \
             --dashboard-agent-listen-port="$5" --ray-client-server-port="$6" \
             --temp-dir="$4/ray" --disable-usage-stats > "$4/head.log" 2>&1
-        "$1" start --address="127.0.0.1:$2" --node-ip-address=127.0.0.1 --num-cpus=1 \
-            --dashboard-agent-listen-port="$(($5 + 1))" --temp-dir="$4/ray-worker" \
-            --disable-usage-stats > "$4/worker.log" 2>&1
-    ' "$SESSION_FILE" "$RAY" "$GCS_PORT" "$DASHBOARD_PORT" "$STATE_DIR" "$AGENT_PORT" "$CLIENT_PORT" < /dev/null || {
+    ' "$SESSION_FILE" "$RAY" "$GCS_PORT" "$DASHBOARD_PORT" "$STATE_DIR" "$AGENT_PORT" "$CLIENT_PORT" < /dev/null &&
+        start_worker || {
         echo "failed to start the local cluster; logs in $STATE_DIR/head.log and worker.log" >&2
         down
         exit 1
@@ -73,7 +90,7 @@ up() {
         fi
         sleep 2
     done
-    echo "local cluster up: GCS 127.0.0.1:$GCS_PORT, jobs at http://127.0.0.1:$DASHBOARD_PORT (session $(cat "$SESSION_FILE"))"
+    echo "local cluster up: GCS 127.0.0.1:$GCS_PORT, jobs at http://127.0.0.1:$DASHBOARD_PORT (sessions $(session_ids))"
 }
 
 status() {
@@ -90,7 +107,7 @@ down() {
         echo "local cluster down"
         return 0
     fi
-    pkill -TERM -s "$(cat "$SESSION_FILE")" || true
+    pkill -TERM -s "$(session_ids)" || true
     for _ in $(seq 1 50); do
         [ -z "$(session_pids)" ] && break
         sleep 0.2
@@ -99,7 +116,7 @@ down() {
     # exit: kill until the session is empty.
     for _ in $(seq 1 50); do
         [ -z "$(session_pids)" ] && break
-        pkill -KILL -s "$(cat "$SESSION_FILE")" 2>/dev/null || true
+        pkill -KILL -s "$(session_ids)" 2>/dev/null || true
         sleep 0.2
     done
     if [ -n "$(session_pids)" ]; then
@@ -117,8 +134,8 @@ kill_worker() {
     fi
     # The worker node's own processes name its temp dir; the workers and agents are its raylet's children.
     local pids frontier
-    pids="$(ps -e -o pid=,sid=,args= | awk -v sid="$(cat "$SESSION_FILE")" -v dir="$STATE_DIR/ray-worker/" \
-        '$2 == sid && index($0, dir) { print $1 }')"
+    pids="$(ps -e -o pid=,args= | awk -v dir="$STATE_DIR/ray-worker/" 'index($0, dir) { print $1 }' |
+        grep -x -F -f <(session_pids) || true)"
     if [ -z "$pids" ]; then
         echo "no worker node is running" >&2
         exit 1
@@ -133,13 +150,23 @@ kill_worker() {
     echo "worker node killed: $(echo $pids | wc -w) processes"
 }
 
+add_worker() {
+    if ! session_alive; then
+        echo "local cluster down" >&2
+        exit 3
+    fi
+    start_worker
+    echo "worker node added (session $(tail -n 1 "$SESSION_FILE"))"
+}
+
 case "${1:-}" in
     up) up ;;
     down) down ;;
     status) status ;;
     kill-worker) kill_worker ;;
+    add-worker) add_worker ;;
     *)
-        echo "usage: $0 up|down|status|kill-worker" >&2
+        echo "usage: $0 up|down|status|kill-worker|add-worker" >&2
         exit 2
         ;;
 esac

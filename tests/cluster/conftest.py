@@ -18,15 +18,15 @@ RAY = Path(sys.executable).parent / "ray"
 
 
 def session_processes(state_dir: Path) -> list[str]:
-    """The processes of the local cluster's session (the id local.sh keeps), as 'pid command' lines."""
+    """The processes of the local cluster's sessions (the ids local.sh keeps), as 'pid command' lines."""
     session_file = state_dir / "session"
     if not session_file.exists():
         return []
-    sid = session_file.read_text().strip()
+    sids = set(session_file.read_text().split())
     table = subprocess.run(["ps", "-e", "-o", "pid=,sid=,stat=,args="], capture_output=True, text=True, check=True)
     # Zombies have exited; they only wait for their (re-)parent to reap them.
     return [
-        line for line in table.stdout.splitlines() if line.split()[1] == sid and not line.split()[2].startswith("Z")
+        line for line in table.stdout.splitlines() if line.split()[1] in sids and not line.split()[2].startswith("Z")
     ]
 
 
@@ -47,15 +47,16 @@ def local_cluster():
     up = subprocess.run([str(LOCAL_SH), "up"], check=False, env=env, capture_output=True, text=True, timeout=180)
     try:
         assert up.returncode == 0, up.stderr + (state_dir / "head.log").read_text()
-        sid = (state_dir / "session").read_text().strip()
         yield env
     finally:
+        session_file = state_dir / "session"
+        sessions = session_file.read_text() if session_file.exists() else ""  # with any add-worker's
         before = session_processes(state_dir)
         down = subprocess.run(
             [str(LOCAL_SH), "down"], check=False, env=env, capture_output=True, text=True, timeout=120
         )
         assert down.returncode == 0, down.stderr
     assert before, "the cluster had processes to stop"
-    (state_dir / "session").write_text(sid)  # down removed it; look the session up once more
+    (state_dir / "session").write_text(sessions)  # down removed it; look the sessions up once more
     assert not session_processes(state_dir), "a process of the local cluster survived `local.sh down`"
     shutil.rmtree(state_dir, ignore_errors=True)
