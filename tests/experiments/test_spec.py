@@ -221,6 +221,7 @@ EXPECTED_TRIALS = {
     "study_mb_variant.yaml": 2 * 3 * 2,
     "study_mb_screen.yaml": 5 * 1 * 2,
     "study_mb_screen_capacity.yaml": 3 * 1 * 2,
+    "fault_injection.yaml": 2 * 1 * 3,
     "cartpole.yaml": 3 * 1 * 3,
     "study_options_screen.yaml": 6 * 1 * 3,
 }
