@@ -5,8 +5,7 @@ thesis used the same values for SOC, OC, A2C and A2C-RIM "when they applied";
 each algorithm's config takes the keys it knows from a preset.
 
 ``DEPARTURES`` lists every setting whose library default differs from the
-thesis, with the thesis's value and the measured reason (the study of issue 12,
-``benchmarks/results/doorkey_study.md``); ``DOMAIN_DEPARTURES`` the table values
+thesis, with the thesis's value and the measured reason (``benchmarks/results/doorkey_study.md``); ``DOMAIN_DEPARTURES`` the table values
 of one domain that the library's preset replaces, the same way. ``preset("minigrid-doorkey")`` is the
 thesis's domain values with the library's settings; ``preset("minigrid-doorkey-thesis")``
 is the thesis's values throughout, so a user can run either.
@@ -106,8 +105,8 @@ DOMAIN_DEPARTURES = MappingProxyType(
                     1e-3,
                     5e-3,
                     "at 5e-3 wandering uniformly is worth up to 5e-3 log 7 / 0.01 = 0.97, more than the goal's "
-                    "~0.95: SOC learned to wander (seed 1: eval 0.91 at 31k env steps, 0.07 at 80k, policy "
-                    "entropy -> log 7); 1e-3 bounds it at 0.19",
+                    "~0.95: SOC learned the task, then to wander (its evaluation return fell back towards chance and "
+                    "the policy entropy rose to log 7); 1e-3 bounds it at 0.19",
                 ),
             }
         ),
