@@ -265,7 +265,7 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
         critic_state = {"h": state["critic_h"], "c": state["critic_c"]}
         critic_hidden, _ = self.critics.unroll(obs, critic_state)
         with torch.no_grad():
-            target_hidden, _ = self._target_critics.unroll(obs, critic_state)
+            target = self.forward_target(batch)
         features = self.policy.encode(obs.flatten(0, 1)).unflatten(0, (n, steps_plus_one))
         policy_out, _ = self.policy.unroll(
             features[:, :-1], batch[OPTIONS], {"h": state["policy_h"], "c": state["policy_c"]}
@@ -278,7 +278,7 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
         beta_next = beta[:, 1:]  # [N, T, O]: beta(s_{t+1}, .) after omega_t
         return {
             CRITIC_HIDDEN: critic_hidden,
-            TARGET_CRITIC_HIDDEN: target_hidden,
+            **target,
             POLICY_OUT: policy_out,
             BETA_NEXT: beta_next,
         }
@@ -301,6 +301,7 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
 
     @override(TargetNetworkAPI)
     def forward_target(self, batch: dict[str, Any]) -> dict[str, Any]:
+        """The target critics' trunk over ``obs [N, T+1, ...]`` from the stored critic state (no gradient needed)."""
         state = batch[Columns.STATE_IN]
         hidden, _ = self._target_critics.unroll(batch[Columns.OBS], {"h": state["critic_h"], "c": state["critic_c"]})
         return {TARGET_CRITIC_HIDDEN: hidden}
