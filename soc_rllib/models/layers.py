@@ -231,14 +231,6 @@ class GroupLSTMCell(nn.Module):
             hidden.append(h)
         return torch.stack(hidden, dim=2), (h.transpose(0, 1), c.transpose(0, 1))
 
-    def forward(self, x: torch.Tensor, state: LSTMState | None = None) -> LSTMState:
-        if state is None:
-            state = self.initial_state(x.shape[0])
-        h, c = state
-        gx = self.input_gates(x.transpose(0, 1))
-        h_new, c_new = self.step(gx, h.transpose(0, 1), c.transpose(0, 1))
-        return h_new.transpose(0, 1).contiguous(), c_new.transpose(0, 1).contiguous()
-
     def extra_repr(self) -> str:
         return f"num_mechanisms={self.num_mechanisms}, input_size={self.input_size}, hidden_size={self.hidden_size}"
 

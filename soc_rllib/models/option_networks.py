@@ -108,7 +108,7 @@ class OptionPolicy(nn.Module):
         """
         h, c = state["h"], state["c"]
         if self.state_abstraction:
-            core_out, (h, c), _ = self.core.forward_sequence(features, (h, c), options)
+            core_out, (h, c), _ = self.core(features, (h, c), options)
         else:
             hidden, (h, c) = self.core.unroll(features.unsqueeze(0), (h, c))
             core_out = hidden[0]

@@ -213,23 +213,6 @@ class RIMCell(nn.Module):
         return weighted.flatten(-2)
 
     def forward(
-        self, x: torch.Tensor, state: RIMState | None = None, option: torch.Tensor | None = None
-    ) -> tuple[torch.Tensor, RIMState, dict[str, torch.Tensor]]:
-        """One step. ``x`` ``[B, in]``, ``state`` ``(h, c)`` each ``[B, K, H]`` (None: zeros),
-        ``option`` ``[B]`` long (option selector; ignored by the standard selector).
-
-        Returns ``(output [B, K*H], (h, c), info)`` with ``info`` values ``[B, ...]``.
-        """
-        if x.dim() != 2:
-            raise ValueError(f"x must have shape [B, {self.input_size}], got {tuple(x.shape)}")
-        if option is not None and option.dim() != 1:
-            raise ValueError(f"option must have shape [B], got {tuple(option.shape)}")
-        out, new_state, info = self.forward_sequence(
-            x.unsqueeze(1), state, None if option is None else option.unsqueeze(1)
-        )
-        return out.squeeze(1), new_state, {key: value.squeeze(1) for key, value in info.items()}
-
-    def forward_sequence(
         self,
         x: torch.Tensor,
         state: RIMState | None = None,
@@ -264,7 +247,7 @@ class RIMCell(nn.Module):
     def _check_sequence(
         self, x: torch.Tensor, option: torch.Tensor | None, reset: torch.Tensor | None
     ) -> torch.Tensor | None:
-        """Validate ``forward_sequence``'s inputs; returns the options as long (None for the standard selector)."""
+        """Validate ``forward``'s inputs; returns the options as long (None for the standard selector)."""
         if x.dim() != 3 or x.shape[-1] != self.input_size:
             raise ValueError(f"x must have shape [B, T, {self.input_size}], got {tuple(x.shape)}")
         batch, steps, _ = x.shape

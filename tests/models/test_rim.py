@@ -20,6 +20,19 @@ from soc_rllib.models.rim import RIMCell
 IN = 10
 
 
+def one_step(cell: RIMCell, x, state=None, option=None):
+    """One step of the cell: a sequence of length one, ``x [B, in]`` and ``option [B]``, squeezed back."""
+    out, new_state, info = cell(x.unsqueeze(1), state, None if option is None else option.unsqueeze(1))
+    return out.squeeze(1), new_state, {key: value.squeeze(1) for key, value in info.items()}
+
+
+def lstm_step(cell: GroupLSTMCell, x, state):
+    """One step of the grouped LSTM on batch-major ``x [B, K, in]``, state ``(h, c)`` each ``[B, K, H]``."""
+    h, c = state
+    h_new, c_new = cell.step(cell.input_gates(x.transpose(0, 1)), h.transpose(0, 1), c.transpose(0, 1))
+    return h_new.transpose(0, 1), c_new.transpose(0, 1)
+
+
 def make_cell(selector: str = "option", **kwargs) -> RIMCell:
     """A small cell (2 comm heads, small keys) so that the tests stay fast."""
     defaults = {"input_size": IN, "value_size": 8, "input_key_size": 5, "comm_num_heads": 2, "comm_key_size": 3}
@@ -148,7 +161,7 @@ def test_group_lstm_cell_is_one_torch_lstm_per_mechanism_and_keeps_c_distinct():
     cell = GroupLSTMCell(3, 5, 4)
     x = torch.randn(6, 3, 5)
     h0, c0 = torch.randn(6, 3, 4), torch.randn(6, 3, 4)
-    h1, c1 = cell(x, (h0, c0))
+    h1, c1 = lstm_step(cell, x, (h0, c0))
     for k in range(3):
         ref = nn.LSTMCell(5, 4)
         with torch.no_grad():
@@ -168,7 +181,7 @@ def test_group_lstm_cell_is_one_torch_lstm_per_mechanism_and_keeps_c_distinct():
 
 
 def test_group_lstm_unroll_equals_a_loop_of_single_steps_in_value_and_gradient():
-    """The one unroll of the critics, OC's policy core and beta against the cell's step-by-step ``forward``."""
+    """The one unroll of the critics, OC's policy core and beta against a loop of the cell's single steps."""
     torch.manual_seed(0)
     cell = GroupLSTMCell(2, 5, 4)
     x = torch.randn(2, 3, 6, 5, requires_grad=True)  # [K, N, T, in]
@@ -183,7 +196,7 @@ def test_group_lstm_unroll_equals_a_loop_of_single_steps_in_value_and_gradient()
     unrolled = loss_and_gradients(hidden, final)
     state, steps = (h0, c0), []
     for t in range(x.shape[2]):
-        state = cell(x[:, :, t].transpose(0, 1), state)
+        state = lstm_step(cell, x[:, :, t].transpose(0, 1), state)
         steps.append(state[0].transpose(0, 1))
     stepped = loss_and_gradients(torch.stack(steps, dim=2), state)
 
@@ -206,14 +219,14 @@ def test_initial_state_is_zeros_not_random():
 
 
 @pytest.mark.parametrize("selector", ["option", "standard"])
-def test_shapes_of_forward_and_forward_sequence(selector):
+def test_shapes_of_one_step_and_of_a_sequence(selector):
     cell = make_cell(selector)
     b, t, k, hs = 5, 7, 4, 6
-    out, (h, c), info = cell(torch.randn(b, IN), None, options_for(cell, b))
+    out, (h, c), info = one_step(cell, torch.randn(b, IN), None, options_for(cell, b))
     assert out.shape == (b, k * hs) and h.shape == c.shape == (b, k, hs)
     assert info["active"].shape == (b, k) and info["active"].dtype == torch.bool
     assert info["scores"].shape == (b, k)
-    out, (h, c), info = cell.forward_sequence(torch.randn(b, t, IN), (h, c), options_for(cell, b, t))
+    out, (h, c), info = cell(torch.randn(b, t, IN), (h, c), options_for(cell, b, t))
     assert out.shape == (b, t, k * hs) and h.shape == c.shape == (b, k, hs)
     assert info["active"].shape == (b, t, k) and info["scores"].shape == (b, t, k)
     if selector == "option":
@@ -230,7 +243,7 @@ def test_shapes_of_forward_and_forward_sequence(selector):
 def test_exactly_top_k_mechanisms_are_active(selector, top_k):
     torch.manual_seed(1)
     cell = make_cell(selector, top_k=top_k)
-    _, _, info = cell.forward_sequence(torch.randn(6, 5, IN), random_state(cell, 6), options_for(cell, 6, 5))
+    _, _, info = cell(torch.randn(6, 5, IN), random_state(cell, 6), options_for(cell, 6, 5))
     assert (info["active"].sum(-1) == top_k).all()
 
 
@@ -253,7 +266,7 @@ def test_step_matches_loop_reference_from_the_equations(selector, ablation):
     h, c = random_state(cell, 5, torch.float64)
     option = torch.tensor([0, 1, 2, 1, 0]) if selector == "option" else None
     with torch.no_grad():
-        _, (h1, c1), info = cell(x, (h, c), option)
+        _, (h1, c1), info = one_step(cell, x, (h, c), option)
         h_ref, c_ref, active_ref, scores_ref = reference_step(cell, x, h, c, option)
     assert torch.equal(info["active"], active_ref)
     torch.testing.assert_close(info["scores"], scores_ref, rtol=1e-10, atol=1e-12)
@@ -268,7 +281,7 @@ def test_option_selector_picks_top_k_of_softmax_wp_and_ignores_state():
     option = torch.tensor([0, 1, 2, 0, 1, 2])
     expected = torch.tensor([[1, 1, 0, 0], [0, 0, 1, 1], [0, 1, 0, 1]], dtype=torch.bool)[option]
     for _ in range(2):  # any x and any state: the selection depends on the option only
-        _, _, info = cell(torch.randn(6, IN), random_state(cell, 6), option)
+        _, _, info = one_step(cell, torch.randn(6, IN), random_state(cell, 6), option)
         assert torch.equal(info["active"], expected)
         torch.testing.assert_close(info["scores"], torch.softmax(cell.option_table, -1)[option])
     _scores, mask = cell.mechanism_selection()
@@ -294,11 +307,11 @@ def test_standard_selector_activates_the_mechanisms_attending_most_to_the_real_i
     cell = _standard_cell_with_hand_set_attention([1.0, -1.0, 2.0, 0.0], top_k=2)
     x = torch.rand(4, IN) + 0.1  # sum(x) > 0: attention to the real input grows with alpha
     state = random_state(cell, 4)
-    _, _, info = cell(x, state)
+    _, _, info = one_step(cell, x, state)
     assert torch.equal(info["active"], torch.tensor([[1, 0, 1, 0]] * 4, dtype=torch.bool))
     expected = torch.sigmoid(torch.tensor([1.0, -1.0, 2.0, 0.0]) * x.sum(-1, keepdim=True) / math.sqrt(5))
     torch.testing.assert_close(info["scores"], expected)
-    _, _, info = cell(-x, state)  # sum(x) < 0: the ranking flips
+    _, _, info = one_step(cell, -x, state)  # sum(x) < 0: the ranking flips
     assert torch.equal(info["active"], torch.tensor([[0, 1, 0, 1]] * 4, dtype=torch.bool))
 
 
@@ -307,7 +320,7 @@ def test_inactive_mechanisms_keep_h_and_c_bit_exactly(selector):
     torch.manual_seed(3)
     cell = make_cell(selector)
     h, c = random_state(cell, 8)
-    _, (h1, c1), info = cell(torch.randn(8, IN), (h, c), options_for(cell, 8))
+    _, (h1, c1), info = one_step(cell, torch.randn(8, IN), (h, c), options_for(cell, 8))
     inactive = ~info["active"]
     assert inactive.any()
     assert torch.equal(h1[inactive], h[inactive]) and torch.equal(c1[inactive], c[inactive])
@@ -324,7 +337,7 @@ def test_c_is_not_overwritten_by_h():
         cell.comm_out.weight.zero_()
         cell.comm_out.bias.zero_()
         cell.lstm.bias[:, 6:12] += 3.0  # forget gate open: c accumulates beyond |h| < 1
-    _, (h, c), info = cell.forward_sequence(torch.randn(4, 6, IN), None, options_for(cell, 4, 6))
+    _, (h, c), info = cell(torch.randn(4, 6, IN), None, options_for(cell, 4, 6))
     active = info["active"][:, -1]
     assert not torch.isclose(h[active], c[active]).any()
     assert (h[active].abs() < c[active].abs()).all()
@@ -342,7 +355,7 @@ def test_mechanism_inactive_for_all_samples_gets_zero_lstm_gradient(selector):
     else:
         cell = _standard_cell_with_hand_set_attention([3.0, 2.0, 1.0, -1.0], top_k=3)
         option, x = None, torch.rand(6, IN) + 0.1
-    out, (_h, c), info = cell(x, random_state(cell, 6), option)
+    out, (_h, c), info = one_step(cell, x, random_state(cell, 6), option)
     assert not info["active"][:, 3].any() and info["active"][:, :3].all()
     (out.square().sum() + c.square().sum()).backward()
     lstm = cell.lstm
@@ -361,7 +374,7 @@ def test_wp_wv_and_per_option_parameters_receive_gradient():
     torch.manual_seed(6)
     cell = make_cell("option", sep_v=True, sep_comm=True)
     option = torch.tensor([[0, 1, 0], [1, 1, 0], [0, 0, 1], [1, 0, 1]])  # option 2 unused
-    out, _, info = cell.forward_sequence(torch.randn(4, 3, IN), random_state(cell, 4), option)
+    out, _, info = cell(torch.randn(4, 3, IN), random_state(cell, 4), option)
     (out.square().sum() + info["factored_state"].square().sum()).backward()
     for p in (cell.option_table, cell.value_proj.weight, cell.comm_qkv.weight, cell.comm_out.weight):
         grad = p.grad.flatten(1)
@@ -369,7 +382,7 @@ def test_wp_wv_and_per_option_parameters_receive_gradient():
         assert torch.count_nonzero(grad[2]) == 0, "option 2 was not used: no gradient"
 
     shared = make_cell("option")
-    out, _, _ = shared.forward_sequence(torch.randn(4, 3, IN), None, option)
+    out, _, _ = shared(torch.randn(4, 3, IN), None, option)
     out.square().sum().backward()
     assert torch.count_nonzero(shared.option_table.grad[:2]) > 0
     assert torch.count_nonzero(shared.value_proj.weight.grad) > 0
@@ -389,7 +402,7 @@ def test_ablations_change_parameter_shapes_and_still_work():
     assert sep_comm.comm_out.weight.shape == (o, k, 2 * hs, hs)
     for ablation in ({"joint_p": True, "sep_v": True}, {"joint_p": True, "sep_comm": True}):
         cell = make_cell("option", **ablation)
-        out, _, _info = cell.forward_sequence(torch.randn(3, 4, IN), None, options_for(cell, 3, 4))
+        out, _, _info = cell(torch.randn(3, 4, IN), None, options_for(cell, 3, 4))
         assert out.shape == (3, 4, k * hs) and torch.isfinite(out).all()
     joint = make_cell("option", joint_p=True)
     _, mask = joint.mechanism_selection()
@@ -407,21 +420,21 @@ def test_sep_comm_with_equal_weight_sets_equals_shared_communication():
             else:
                 separate.get_parameter(name).copy_(p)
     x, state, option = torch.randn(5, 4, IN), random_state(shared, 5), options_for(shared, 5, 4)
-    out_a, (_h_a, c_a), _ = shared.forward_sequence(x, state, option)
-    out_b, (_h_b, c_b), _ = separate.forward_sequence(x, state, option)
+    out_a, (_h_a, c_a), _ = shared(x, state, option)
+    out_b, (_h_b, c_b), _ = separate(x, state, option)
     torch.testing.assert_close(out_a, out_b)
     torch.testing.assert_close(c_a, c_b)
 
 
 @pytest.mark.parametrize("selector", ["option", "standard"])
-def test_forward_sequence_equals_repeated_forward(selector):
+def test_a_sequence_equals_its_steps_one_at_a_time(selector):
     torch.manual_seed(8)
     cell = make_cell(selector)
     x, option = torch.randn(3, 5, IN), options_for(cell, 3, 5)
     state = random_state(cell, 3)
-    out_seq, final_seq, info_seq = cell.forward_sequence(x, state, option)
+    out_seq, final_seq, info_seq = cell(x, state, option)
     for t in range(5):
-        out, state, info = cell(x[:, t], state, None if option is None else option[:, t])
+        out, state, info = one_step(cell, x[:, t], state, None if option is None else option[:, t])
         torch.testing.assert_close(out_seq[:, t], out)
         assert torch.equal(info_seq["active"][:, t], info["active"])
     torch.testing.assert_close(final_seq[0], state[0])
@@ -429,7 +442,7 @@ def test_forward_sequence_equals_repeated_forward(selector):
 
 
 def autograd_option_unroll(cell: RIMCell, x, state, option):
-    """``forward_sequence`` of the option selector as autograd sees ``_step`` step by step (the reference)."""
+    """``forward`` of the option selector as autograd sees ``_step`` step by step (the reference)."""
     batch, steps, _ = x.shape
     h, c = state[0].transpose(0, 1), state[1].transpose(0, 1)
     comm = cell._comm_weights()
@@ -462,7 +475,7 @@ def test_option_unroll_backward_equals_autograd_through_the_steps(heads, key_siz
         lambda out, final: (out * weights).sum(),  # no gradient into the final state
         lambda out, final: final[1].square().sum(),  # none into the outputs
     ):
-        out, grads = value_and_gradients(lambda *a: RIMCell.forward_sequence(*a)[:2], loss_of)
+        out, grads = value_and_gradients(lambda *a: RIMCell.forward(*a)[:2], loss_of)
         expected_out, expected = value_and_gradients(autograd_option_unroll, loss_of)
         torch.testing.assert_close(out, expected_out, rtol=0, atol=0)
         for grad, reference in zip(grads, expected, strict=True):
@@ -477,9 +490,9 @@ def test_reset_mask_zeroes_the_state_before_the_step(selector):
     state = random_state(cell, 2)
     reset = torch.zeros(2, 6, dtype=torch.bool)
     reset[0, 3] = True
-    out, _, _ = cell.forward_sequence(x, state, option, reset)
-    plain, _, _ = cell.forward_sequence(x, state, option)
-    fresh, _, _ = cell.forward_sequence(x[:1, 3:], None, None if option is None else option[:1, 3:])
+    out, _, _ = cell(x, state, option, reset)
+    plain, _, _ = cell(x, state, option)
+    fresh, _, _ = cell(x[:1, 3:], None, None if option is None else option[:1, 3:])
     torch.testing.assert_close(out[0, :3], plain[0, :3])
     torch.testing.assert_close(out[0, 3:], fresh[0])
     assert not torch.allclose(out[0, 3:], plain[0, 3:])
@@ -487,8 +500,8 @@ def test_reset_mask_zeroes_the_state_before_the_step(selector):
     # a reset at t = 0 discards the state passed in
     reset0 = torch.zeros(2, 6, dtype=torch.bool)
     reset0[:, 0] = True
-    from_zero, _, _ = cell.forward_sequence(x, None, option)
-    torch.testing.assert_close(cell.forward_sequence(x, state, option, reset0)[0], from_zero)
+    from_zero, _, _ = cell(x, None, option)
+    torch.testing.assert_close(cell(x, state, option, reset0)[0], from_zero)
 
 
 @pytest.mark.parametrize("ablation", [{}, {"joint_p": True}, {"sep_v": True}], ids=["shared", "joint_p", "sep_v"])
@@ -500,7 +513,7 @@ def test_factored_state_for_all_options_agrees_with_forward(ablation):
     assert all_options.shape == (4, 3, cell.factored_state_size)
     _, mask = cell.mechanism_selection()
     for o in range(3):
-        _, _, info = cell(x, random_state(cell, 4), torch.full((4,), o))
+        _, _, info = one_step(cell, x, random_state(cell, 4), torch.full((4,), o))
         torch.testing.assert_close(all_options[:, o], info["factored_state"])
         blocks = info["factored_state"].view(4, 4, cell.value_size)
         assert torch.count_nonzero(blocks[:, ~mask[o]]) == 0
@@ -537,11 +550,13 @@ def test_bad_constructor_arguments_raise_value_error_naming_the_argument(kwargs,
 def test_bad_call_arguments_raise_value_error():
     cell = make_cell("option")
     with pytest.raises(ValueError, match="option"):
-        cell(torch.randn(2, IN))
+        cell(torch.randn(2, 3, IN))
     with pytest.raises(ValueError, match="x must"):
-        cell(torch.randn(2, IN + 1), None, torch.zeros(2, dtype=torch.long))
+        cell(torch.randn(2, IN), None, torch.zeros(2, dtype=torch.long))  # one step is a sequence of one
+    with pytest.raises(ValueError, match="x must"):
+        cell(torch.randn(2, 3, IN + 1), None, torch.zeros(2, 3, dtype=torch.long))
     with pytest.raises(ValueError, match="reset"):
-        cell.forward_sequence(torch.randn(2, 3, IN), None, torch.zeros(2, 3, dtype=torch.long), torch.zeros(2, 4))
+        cell(torch.randn(2, 3, IN), None, torch.zeros(2, 3, dtype=torch.long), torch.zeros(2, 4))
     with pytest.raises(ValueError, match="selector='option'"):
         make_cell("standard").factored_state_all_options(torch.randn(2, IN))
 

@@ -94,7 +94,7 @@ class A2CTorchRLModule(TorchRLModule):
         features = self.encoder(obs.flatten(0, 1))[:, 0].unflatten(0, (n, steps))
         state = batch[Columns.STATE_IN]
         if isinstance(self.core, RIMCell):
-            out, (h, c), _ = self.core.forward_sequence(features, (state["h"], state["c"]))
+            out, (h, c), _ = self.core(features, (state["h"], state["c"]))
             return out, {"h": h, "c": c}
         out, (h, c) = self.core(features, (state["h"].unsqueeze(0), state["c"].unsqueeze(0)))
         return out, {"h": h.squeeze(0), "c": c.squeeze(0)}
