@@ -47,8 +47,25 @@ session_pids() {
         'BEGIN { split(sids, list, ","); for (i in list) wanted[list[i]] = 1 } ($2 in wanted) && $3 !~ /^Z/ { print $1 }'
 }
 
+node_count() {
+    "$RAY" status --address="127.0.0.1:$GCS_PORT" 2> /dev/null | grep -c " node_" || true
+}
+
 start_worker() {
-    # A worker node of one CPU in a new session, its id appended to the session file.
+    # A worker node of one CPU in a new session, its id appended to the session file. On a loaded machine
+    # `ray start` gives up after 30 s of waiting for the raylet to register, while the raylet goes on and
+    # registers later: then wait for the node to appear instead of failing.
+    local nodes_before
+    nodes_before="$(node_count)"
+    start_worker_session && return 0
+    for _ in $(seq 1 60); do
+        [ "$(node_count)" -gt "$nodes_before" ] && return 0
+        sleep 2
+    done
+    return 1
+}
+
+start_worker_session() {
     setsid bash -c '
         set -e
         echo $$ >> "$0"
