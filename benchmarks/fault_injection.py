@@ -14,7 +14,6 @@ strictly rising. Writes ``benchmarks/results/fault_injection.md``.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import random
 import signal
@@ -30,7 +29,7 @@ from pathlib import Path
 import psutil
 
 from soc_rllib.experiments import build_report, load_spec
-from soc_rllib.experiments.report import format_mean_std
+from soc_rllib.experiments.report import RESULT_FILE, format_mean_std, read_results
 
 REPO = Path(__file__).resolve().parents[1]
 LOCAL_SH = REPO / "cluster" / "local.sh"
@@ -114,10 +113,11 @@ class LocalCluster:
         return "head"
 
 
-def read_results(experiment_dir: Path) -> dict[str, list[dict]]:
+def results_by_trial(experiment_dir: Path) -> dict[str, list[dict]]:
+    """Each trial's valid result lines (the report's reader), keyed by its trial key."""
     runs = {}
-    for path in experiment_dir.glob("*/result.json"):
-        lines = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    for path in experiment_dir.glob(f"*/{RESULT_FILE}"):
+        lines, _ = read_results(path)
         if lines:
             runs[lines[0]["trial_key"]] = lines
     return runs
@@ -162,7 +162,7 @@ class Injector(threading.Thread):
             # A trial that has reported, so that its restart from a checkpoint is what the fault tests.
             reported = {
                 lines[-1]["pid"]: key
-                for key, lines in read_results(self.experiment_dir).items()
+                for key, lines in results_by_trial(self.experiment_dir).items()
                 if lines[-1]["env_steps"] < self.budget
             }
             targets = [process for process in targets if process.pid in reported]
@@ -209,7 +209,7 @@ def run_once(spec_path: Path, faults: int, seed: int, gap_s, node_down_s) -> Run
         return Run(
             "with faults" if faults else "without faults",
             seconds,
-            read_results(storage / name),
+            results_by_trial(storage / name),
             complete,
             [group.status_line() for group in report.groups],
             injector.faults if injector else [],
