@@ -1,7 +1,8 @@
 """The reproduction's tables: our runs of the thesis's experiments beside its Table 5.6, from committed files.
 
 The experiments are ``tune_configs/reproduction_*.yaml``. ``run`` runs them with the project's Tune
-runner one after another, each resumed where an earlier run left it and collected when it ends; ``collect``
+runner one after another, each resumed where an earlier run left it (or, its Tune storage gone, started
+again with the complete trials already committed carried over) and collected when it ends; ``collect``
 rebuilds each one's report and keeps its small files (report, curves, every trial's ``params.json``
 and ``result.json``; no checkpoints) under ``benchmarks/results/reproduction/<name>/``; ``tables``
 writes the generated tables, read from those copies alone, between the markers of
@@ -19,6 +20,7 @@ from __future__ import annotations
 import argparse
 import math
 import re
+import shutil
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,9 +31,11 @@ from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments import run_experiment
 from soc_rllib.experiments.metrics import ALPHA, welch_p_value
 from soc_rllib.experiments.report import (
+    COMPLETE,
     METRIC_AUC,
     METRIC_V,
     METRICS,
+    SPEC_FILE,
     MetricRow,
     build_report,
     export_small_files,
@@ -409,15 +413,30 @@ def generated_files(results: Path = RESULTS) -> dict[Path, str]:
 
 
 def collect(directory: Path, results: Path | None = None) -> Path:
-    """Rebuilds the experiment's report where it ran and copies its small files to ``results`` (``RESULTS``)."""
+    """Rebuilds the experiment's report where it ran and copies its small files to ``results`` (``RESULTS``).
+
+    An earlier copy's trials are replaced when the run holds every trial that copy had complete (it carried
+    them over, or ran them again), so that partial trials of a lost run do not stay beside their reruns.
+    """
     if directory.name not in EXPERIMENTS:
         raise SystemExit(f"{directory}: not one of the reproduction's experiments {EXPERIMENTS}")
     build_report(directory)
-    return export_small_files(directory, (results or RESULTS) / directory.name)
+    destination = (results or RESULTS) / directory.name
+    if (destination / SPEC_FILE).is_file() and complete_trials(destination) <= complete_trials(directory):
+        shutil.rmtree(destination / "trials", ignore_errors=True)
+    return export_small_files(directory, destination)
+
+
+def complete_trials(directory: Path) -> set[str]:
+    experiment = load_experiment(directory)
+    return {run.trial_key for run in experiment.runs if run.status(experiment.budget_env_steps) == COMPLETE}
 
 
 def run(storage: Path, names: list[str]) -> bool:
     """Runs (or resumes) each experiment in turn and collects it; True when every one completed.
+
+    A new run keeps the complete trials already committed under ``RESULTS/<name>`` (``carry_from``), so
+    that trials finished in an earlier session, whose Tune storage is gone, are not run again.
 
     The chain stops at the first experiment left incomplete (a Ctrl-C, which Tune turns into an orderly
     stop, or trials that failed past their retries), so that a rerun resumes it before starting the next.
@@ -425,7 +444,9 @@ def run(storage: Path, names: list[str]) -> bool:
     for name in names:
         path = REPO / "tune_configs" / f"{name}.yaml"
         resume = (storage / name / TUNER_STATE_FILE).exists()
-        groups = run_experiment(path, storage=storage, resume=resume).report.groups
+        committed = RESULTS / name
+        carry_from = committed if not resume and (committed / SPEC_FILE).is_file() else None
+        groups = run_experiment(path, storage=storage, resume=resume, carry_from=carry_from).report.groups
         print(collect(storage / name), flush=True)
         complete, planned = sum(len(g.complete) for g in groups), sum(g.n_planned for g in groups)
         if complete < planned:

@@ -82,7 +82,13 @@ def _tune(args: argparse.Namespace) -> int:
             print(plan(load_spec(args.file, smoke=args.smoke)))
             return 0
         summary = run_experiment(
-            args.file, smoke=args.smoke, storage=args.storage, resume=args.resume, name=args.name, verbose=args.verbose
+            args.file,
+            smoke=args.smoke,
+            storage=args.storage,
+            resume=args.resume,
+            name=args.name,
+            verbose=args.verbose,
+            carry_from=args.carry_from,
         )
     except SpecError as error:
         print(f"soc-rllib tune: error: {error}", file=sys.stderr)
@@ -157,6 +163,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     tune.add_argument("--name", help="experiment name (default: the file's name key)")
     tune.add_argument("--resume", action="store_true", help="continue an interrupted experiment of this name")
+    tune.add_argument(
+        "--carry-from",
+        metavar="DIR",
+        help="a new run keeps the complete trials of DIR, an earlier run of the same plan (or its collected copy), "
+        "and runs only the others",
+    )
     tune.add_argument(
         "--dry-run", action="store_true", help="check the file, print trials, env-step budget and estimated time"
     )

@@ -7,16 +7,24 @@ keys and their meaning are in ``result_keys``), with a checkpoint every
 ``checkpoint_every_evaluations`` reports. A restarted trial (Tune's failure
 retries or ``--resume``) continues from its last checkpoint, env-step counter
 included.
+
+A new run can carry over the complete trials of an earlier run of the same
+plan (``carry_from``: its directory, or the small files ``collect`` kept of
+it): their params and results are copied under ``carried/`` and only the
+other trials run, so that work finished before a session or a cluster was
+lost is not repeated. Carry over only from a run of the same code.
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import shutil
 import tempfile
 import time
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +34,7 @@ from soc_rllib.algorithms.threads import set_learner_threads
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.metrics import auc_normalised
 from soc_rllib.experiments.planning import plan
-from soc_rllib.experiments.report import SPEC_FILE, build_report
+from soc_rllib.experiments.report import COMPLETE, PARAMS_FILE, RESULT_FILE, SPEC_FILE, build_report, load_experiment
 from soc_rllib.experiments.spec import ExperimentSpec, SpecError, load_spec
 from soc_rllib.experiments.storage import display, exists, is_uri, join, read_text, resolve, safe_label, write_text
 from soc_rllib.experiments.trial_config import build_algorithm_config
@@ -35,6 +43,8 @@ from soc_rllib.experiments.trials import Trial, trial_key_of, trial_seed
 RUNNER_STATE_FILE = "runner_state.json"
 TUNER_STATE_FILE = "tuner.pkl"
 """What Tune writes to an experiment directory that ``Tuner.restore`` needs."""
+CARRIED_DIR = "carried"
+"""Where a new run keeps the trials it carried over from an earlier run (``carry_from``)."""
 DEFAULT_STORAGE = "results"
 VERBOSE_LEVELS = (0, 1, 2)
 """0: Tune's start banner and the report; 1: also the plan and a line per trial per evaluation; 2: the plan,
@@ -62,11 +72,13 @@ def run_experiment(
     resume: bool = False,
     name: str | None = None,
     verbose: int = DEFAULT_VERBOSE,
+    carry_from: str | Path | None = None,
 ) -> RunSummary:
     """Checks the file, then runs (or resumes) it with Tune and writes the report.
 
     ``storage`` is a local path or a URI Tune's ``storage_path`` takes (``s3://``,
-    ``gs://``, any pyarrow filesystem; see ``storage``).
+    ``gs://``, any pyarrow filesystem; see ``storage``). ``carry_from`` (a new run only) is a local
+    directory of an earlier run of the same plan: its complete trials are kept, not rerun.
     Ray is started only after the whole file has been validated (and, from
     ``verbose`` 1 on, its plan printed); if Ray is already initialised (a test,
     or a ``ray job submit`` driver) that instance is used. A resumed experiment's
@@ -84,8 +96,14 @@ def run_experiment(
         _check_storage(spec, experiment_dir, resume)
     except OSError as error:  # an unreachable bucket or a refused credential, before Ray starts
         raise SpecError(f"{spec.source}: storage {display(storage_path)}: {error}") from error
+    carried = _carried_runs(spec, Path(carry_from), resume) if carry_from is not None else []
     if verbose:
         print(plan(spec), f"  results: {shown} (tensorboard --logdir {shown})", sep="\n", flush=True)
+        if carried:
+            print(f"  carried over from {carry_from}: {len(carried)} complete trial(s), not rerun", flush=True)
+    if len(carried) == len(spec.trials):  # nothing left to run: no Ray
+        _start_experiment_dir(spec, experiment_dir, carried)
+        return RunSummary(experiment_dir=_where(experiment_dir), num_errors=0, report=build_report(experiment_dir))
 
     import ray
 
@@ -96,12 +114,17 @@ def run_experiment(
     if resume:
         tuner = tune.Tuner.restore(experiment_dir, trainable, resume_unfinished=True, resume_errored=True)
     else:
-        write_spec(spec, experiment_dir)
-        tuner = _new_tuner(spec, trainable, storage_path, verbose)
+        _start_experiment_dir(spec, experiment_dir, carried)
+        skip = frozenset(run.trial_key for run in carried)
+        tuner = _new_tuner(spec, trainable, storage_path, verbose, skip=skip)
     results = tuner.fit()
+    return RunSummary(
+        experiment_dir=_where(experiment_dir), num_errors=len(results.errors), report=build_report(experiment_dir)
+    )
 
-    where = shown if is_uri(experiment_dir) else Path(experiment_dir)
-    return RunSummary(experiment_dir=where, num_errors=len(results.errors), report=build_report(experiment_dir))
+
+def _where(experiment_dir: str) -> Path | str:
+    return display(experiment_dir) if is_uri(experiment_dir) else Path(experiment_dir)
 
 
 def _check_storage(spec: ExperimentSpec, experiment_dir: str, resume: bool) -> None:
@@ -128,8 +151,8 @@ RESUME_SETTINGS = (
 """Run settings a resume must share with the start: Tune restores the stored ones, whatever the file says now."""
 
 
-def _check_unchanged(spec: ExperimentSpec, experiment_dir: str) -> None:
-    """A resumed experiment must plan the same trials, with the same budget and evaluation, it started with.
+def _first_difference(spec: ExperimentSpec, experiment_dir: str) -> str | None:
+    """Where the directory's stored plan differs from the file's: a trial, or a run setting; None if nowhere.
 
     Settings an older experiment directory did not store are not compared.
     """
@@ -138,17 +161,48 @@ def _check_unchanged(spec: ExperimentSpec, experiment_dir: str) -> None:
     current = {trial.trial_key: trial.to_dict() for trial in spec.trials}
     changed = sorted(set(planned) ^ set(current)) or sorted(k for k in current if planned.get(k) != current[k])
     changed += [key for key in RESUME_SETTINGS if key in stored and stored[key] != getattr(spec, key)]
-    if changed:
+    return changed[0] if changed else None
+
+
+def _check_unchanged(spec: ExperimentSpec, experiment_dir: str) -> None:
+    """A resumed experiment must plan the same trials, with the same budget and evaluation, it started with."""
+    difference = _first_difference(spec, experiment_dir)
+    if difference is not None:
         raise SpecError(
             f"{spec.source}: the file no longer plans the trials of {display(experiment_dir)} "
-            f"(first difference: {changed[0]}); resume with the file it started from"
+            f"(first difference: {difference}); resume with the file it started from"
         )
+
+
+def _carried_runs(spec: ExperimentSpec, earlier: Path, resume: bool) -> list:
+    """The complete runs of an earlier run of the same plan, checked before Ray starts."""
+    if resume:
+        raise SpecError(f"{spec.source}: carry_from is for a new run; a resumed one keeps the trials it has")
+    if spec.search is not None:
+        raise SpecError(f"{spec.source}: a search samples its trials, so none carry over; carry_from is for grids")
+    if not (earlier / SPEC_FILE).is_file():
+        raise SpecError(f"{spec.source}: carry_from {earlier}: no {SPEC_FILE} there (not an experiment directory)")
+    difference = _first_difference(spec, str(earlier))
+    if difference is not None:
+        raise SpecError(
+            f"{spec.source}: carry_from {earlier} planned other trials (first difference: {difference}); "
+            "only the trials of the same plan carry over"
+        )
+    earlier_run = load_experiment(earlier)
+    return [run for run in earlier_run.runs if run.status(earlier_run.budget_env_steps) == COMPLETE]
+
+
+def _start_experiment_dir(spec: ExperimentSpec, experiment_dir: str, carried: list) -> None:
+    """The plan, and each carried run's params and results under ``carried/``, where the report finds them."""
+    write_spec(spec, experiment_dir)
+    for run in carried:
+        for file_name in (PARAMS_FILE, RESULT_FILE):
+            text = (run.directory / file_name).read_text(encoding="utf-8")
+            write_text(join(experiment_dir, CARRIED_DIR, run.directory.name, file_name), text)
 
 
 def _trainable(spec: ExperimentSpec):
     """``train_trial`` with the spec's trials bound by key, and per-trial resources."""
-    from functools import partial
-
     trials = {trial.trial_key: trial.to_dict() for trial in spec.trials}
     return tune.with_resources(
         tune.with_parameters(train_trial, trials=trials), resources=partial(trial_resources, trials=trials)
@@ -182,7 +236,7 @@ class EvaluationLines(tune.Callback):
         )
 
 
-def _new_tuner(spec: ExperimentSpec, trainable, storage_path: str, verbose: int):
+def _new_tuner(spec: ExperimentSpec, trainable, storage_path: str, verbose: int, skip: frozenset[str] = frozenset()):
     run_settings = {
         "budget_env_steps": spec.budget_env_steps,
         "eval_interval_env_steps": spec.eval_interval_env_steps,
@@ -206,10 +260,13 @@ def _new_tuner(spec: ExperimentSpec, trainable, storage_path: str, verbose: int)
         **spec.grid,
         **({} if optuna else {"seed": list(spec.seeds)}),
     }
-    param_space = {
-        **{key: values[0] if optuna else tune.grid_search(values) for key, values in axes.items()},
-        "run": run_settings,
-    }
+    if skip:
+        param_space = {**_grid_without(axes, skip, run_settings), "run": run_settings}
+    else:
+        param_space = {
+            **{key: values[0] if optuna else tune.grid_search(values) for key, values in axes.items()},
+            "run": run_settings,
+        }
     scheduler = None
     if search:
         param_space["search"] = {key: _distribution(dist) for key, dist in search.space.items()}
@@ -246,6 +303,28 @@ def _new_tuner(spec: ExperimentSpec, trainable, storage_path: str, verbose: int)
     )
 
 
+POINT_KEY = "grid_point"
+"""With trials left out of the grid, Tune's one grid axis: the remaining points, each a dict of the axes."""
+
+
+def _grid_without(axes: dict[str, list], skip: frozenset[str], run_settings: dict[str, Any]) -> dict[str, Any]:
+    """The grid's points less the trials ``skip`` names, each axis still a key of its own in the config.
+
+    A product of grid_search axes cannot leave points out, so the points become one grid axis and each
+    axis reads its value from the point, as ``params.json`` and ``trial_key_of`` expect.
+    """
+    points = [dict(zip(axes, values, strict=True)) for values in itertools.product(*axes.values())]
+    remaining = [point for point in points if trial_key_of({**point, "run": run_settings}) not in skip]
+    return {
+        POINT_KEY: tune.grid_search(remaining),
+        **{key: tune.sample_from(partial(_point_value, key)) for key in axes},
+    }
+
+
+def _point_value(key: str, config: dict[str, Any]) -> Any:
+    return config[POINT_KEY][key]
+
+
 def _optuna_search(spec: ExperimentSpec, metric: str):
     """Optuna's TPE (its sampler seeded with the file's first seed), each point repeated once per seed."""
     from optuna.samplers import TPESampler
@@ -266,7 +345,8 @@ def _distribution(dist: dict[str, Any]):
 
 
 def _trial_dirname(trial) -> str:
-    config = trial.config
+    # A grid point's axes (``_grid_without``) are still Tune's placeholders here; the point itself is not.
+    config = trial.config.get(POINT_KEY, trial.config) | {"run": trial.config["run"]}
     slug = safe_label(f"{config['algorithm']}_{config['environment']}_seed{trial_seed(config)}")
     return f"{slug[:80]}_{trial.trial_id}"
 

@@ -98,9 +98,10 @@ def test_collect_keeps_the_small_files_and_refuses_other_experiments(tmp_path, m
 def test_the_chain_stops_at_an_incomplete_experiment_and_resumes_it(tmp_path, monkeypatch):
     calls = []
 
-    def fake_run_experiment(path, *, storage, resume):
+    def fake_run_experiment(path, *, storage, resume, carry_from):
         name = Path(path).stem
         calls.append((name, resume))
+        assert carry_from is None, "nothing was committed before this chain"
         ran = Path(storage) / name
         shutil.copytree(STUDY_DOORKEY, ran, dirs_exist_ok=True)
         (ran / reproduction.TUNER_STATE_FILE).write_bytes(b"")
@@ -122,6 +123,44 @@ def test_the_chain_stops_at_an_incomplete_experiment_and_resumes_it(tmp_path, mo
         ("reproduction_multiroom", True),
         ("reproduction_doorkey", False),
     ]
+
+
+def test_a_run_whose_storage_is_gone_carries_the_committed_trials_over(tmp_path, monkeypatch):
+    committed = tmp_path / "committed" / "reproduction_doorkey"
+    shutil.copytree(STUDY_DOORKEY, committed)
+    carried = []
+
+    def fake_run_experiment(path, *, storage, resume, carry_from):
+        carried.append((resume, carry_from))
+        ran = Path(storage) / Path(path).stem
+        shutil.copytree(STUDY_DOORKEY, ran)
+        return RunSummary(ran, 0, build_report(ran))
+
+    monkeypatch.setattr(reproduction, "run_experiment", fake_run_experiment)
+    monkeypatch.setattr(reproduction, "RESULTS", tmp_path / "committed")
+    assert reproduction.run(tmp_path / "results", ["reproduction_doorkey"])
+    assert carried == [(False, committed)]
+
+
+def test_collect_replaces_an_earlier_copys_trials_only_when_the_run_holds_all_it_had_complete(tmp_path, monkeypatch):
+    monkeypatch.setattr(reproduction, "RESULTS", tmp_path / "committed")
+    committed = tmp_path / "committed" / "reproduction_doorkey"
+    shutil.copytree(STUDY_DOORKEY, committed)
+    stale = committed / "trials" / "SOC_lost_run_partial"
+    shutil.copytree(next((committed / "trials").iterdir()), stale)
+    result = stale / "result.json"
+    result.write_text("\n".join(result.read_text().splitlines()[:3]) + "\n")  # a lost run's partial trial
+    ran = tmp_path / "results" / "reproduction_doorkey"
+    shutil.copytree(STUDY_DOORKEY, ran)
+    short = min((ran / "trials").iterdir()) / "result.json"
+    full = short.read_text()
+    short.write_text("\n".join(full.splitlines()[:3]) + "\n")  # this run lacks one complete trial: keep the copy's
+    reproduction.collect(ran)
+    assert stale.is_dir()
+    short.write_text(full)
+    reproduction.collect(ran)
+    assert not stale.exists(), "superseded by the run, which holds every complete trial"
+    assert len(list(committed.glob("trials/*/result.json"))) == 3
 
 
 def loaded_bandits(samples_by_row: dict[str, list[float]], goals: int = 5) -> dict:
