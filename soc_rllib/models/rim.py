@@ -217,42 +217,35 @@ class RIMCell(nn.Module):
         x: torch.Tensor,
         state: RIMState | None = None,
         option: torch.Tensor | None = None,
-        reset: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, RIMState, dict[str, torch.Tensor]]:
         """Unroll over time. ``x`` ``[B, T, in]``, ``option`` ``[B, T]`` long (option
-        selector; ignored by the standard selector),
-        ``reset`` ``[B, T]`` bool or None: True at ``t`` means an episode starts at ``t``,
-        so the state is zeroed before step ``t``.
+        selector; ignored by the standard selector). A sequence is one episode's: the
+        replay never spans two, so no step resets the state.
 
         Returns ``(outputs [B, T, K*H], final (h, c), info)`` with ``info`` values
         ``[B, T, ...]``. Only the recurrence loops over T; everything else is batched.
         """
-        option = self._check_sequence(x, option, reset)
+        option = self._check_sequence(x, option)
         batch, steps, _ = x.shape
         if state is None:
             state = self.initial_state(batch)
         h = state[0].transpose(0, 1).contiguous()  # [K, B, H]
         c = state[1].transpose(0, 1).contiguous()
-        keep = self._keep_masks(reset, steps, h.dtype)
         if self.selector == "option":
-            hidden, (h, c), info = self._unroll_option(x, option, h, c, keep)
+            hidden, (h, c), info = self._unroll_option(x, option, h, c)
         else:
-            hidden, (h, c), info = self._unroll_standard(x, h, c, keep)
+            hidden, (h, c), info = self._unroll_standard(x, h, c)
         out = hidden.permute(2, 0, 1, 3).reshape(batch, steps, self.output_size)
         final = (h.transpose(0, 1).contiguous(), c.transpose(0, 1).contiguous())
         return out, final, info
 
     # ------------------------------------------------------------------ internals
 
-    def _check_sequence(
-        self, x: torch.Tensor, option: torch.Tensor | None, reset: torch.Tensor | None
-    ) -> torch.Tensor | None:
+    def _check_sequence(self, x: torch.Tensor, option: torch.Tensor | None) -> torch.Tensor | None:
         """Validate ``forward``'s inputs; returns the options as long (None for the standard selector)."""
         if x.dim() != 3 or x.shape[-1] != self.input_size:
             raise ValueError(f"x must have shape [B, T, {self.input_size}], got {tuple(x.shape)}")
         batch, steps, _ = x.shape
-        if reset is not None and reset.shape != (batch, steps):
-            raise ValueError(f"reset must have shape {(batch, steps)}, got {tuple(reset.shape)}")
         if self.selector != "option":
             return None
         if option is None:
@@ -261,16 +254,8 @@ class RIMCell(nn.Module):
             raise ValueError(f"option must have shape {(batch, steps)}, got {tuple(option.shape)}")
         return option.long()
 
-    @staticmethod
-    def _keep_masks(reset: torch.Tensor | None, steps: int, dtype: torch.dtype) -> list[torch.Tensor | None]:
-        """Per step, the mask ``[1, B, 1]`` that zeroes the state where an episode starts; None at steps without one."""
-        if reset is None:
-            return [None] * steps
-        keep = (~reset.bool()).t().to(dtype).view(steps, 1, reset.shape[0], 1)
-        return [keep[t] if starts else None for t, starts in enumerate(reset.any(0).tolist())]
-
     def _unroll_option(
-        self, x: torch.Tensor, option: torch.Tensor, h: torch.Tensor, c: torch.Tensor, keep: list[torch.Tensor | None]
+        self, x: torch.Tensor, option: torch.Tensor, h: torch.Tensor, c: torch.Tensor
     ) -> tuple[torch.Tensor, RIMState, dict[str, torch.Tensor]]:
         """SOC's recurrence: the selection ignores the state, so every step's is computed before the loop.
 
@@ -279,21 +264,19 @@ class RIMCell(nn.Module):
         comm = self._comm_weights()
         options = option.t().contiguous() if self.sep_comm else None  # [T, B]
         gx, masks, info = self._prepare_option(x, option)
-        if not self.sep_comm and all(keep_t is None for keep_t in keep):
+        if not self.sep_comm:
             heads = (self.comm_num_heads, self.comm_key_size, self.comm_value_size)
             hidden, h, c = OptionRIMRecurrence.apply(gx, masks, h, c, self.lstm.weight_hh, *comm, heads)
             return hidden, (h, c), info
         hidden = []
         # unbind, not gx[t]: indexing's backward fills a zero tensor of all steps per step.
-        for t, (gx_t, mask_t, keep_t) in enumerate(zip(gx.unbind(0), masks.unbind(0), keep, strict=True)):
-            if keep_t is not None:
-                h, c = h * keep_t, c * keep_t
+        for t, (gx_t, mask_t) in enumerate(zip(gx.unbind(0), masks.unbind(0), strict=True)):
             h, c = self._step(gx_t, mask_t, h, c, comm, None if options is None else options[t])
             hidden.append(h)
         return torch.stack(hidden), (h, c), info
 
     def _unroll_standard(
-        self, x: torch.Tensor, h: torch.Tensor, c: torch.Tensor, keep: list[torch.Tensor | None]
+        self, x: torch.Tensor, h: torch.Tensor, c: torch.Tensor
     ) -> tuple[torch.Tensor, RIMState, dict[str, torch.Tensor]]:
         """A2C-RIM's recurrence: each step selects from the state before it (Goyal et al.'s input attention).
 
@@ -302,9 +285,7 @@ class RIMCell(nn.Module):
         comm = self._comm_weights()
         pre = {key: value if key == "g_null" else value.unbind(0) for key, value in self._prepare_standard(x).items()}
         hidden, masks, probs = [], [], []
-        for t, keep_t in enumerate(keep):
-            if keep_t is not None:
-                h, c = h * keep_t, c * keep_t
+        for t in range(x.shape[1]):
             mask_t, gx_t, p_t = self._standard_select(h, pre, t)
             h, c = self._step(gx_t, mask_t, h, c, comm, None)
             hidden.append(h)

@@ -482,28 +482,6 @@ def test_option_unroll_backward_equals_autograd_through_the_steps(heads, key_siz
             torch.testing.assert_close(grad, reference, rtol=1e-10, atol=1e-12)
 
 
-@pytest.mark.parametrize("selector", ["option", "standard"])
-def test_reset_mask_zeroes_the_state_before_the_step(selector):
-    torch.manual_seed(9)
-    cell = make_cell(selector)
-    x, option = torch.randn(2, 6, IN), options_for(cell, 2, 6)
-    state = random_state(cell, 2)
-    reset = torch.zeros(2, 6, dtype=torch.bool)
-    reset[0, 3] = True
-    out, _, _ = cell(x, state, option, reset)
-    plain, _, _ = cell(x, state, option)
-    fresh, _, _ = cell(x[:1, 3:], None, None if option is None else option[:1, 3:])
-    torch.testing.assert_close(out[0, :3], plain[0, :3])
-    torch.testing.assert_close(out[0, 3:], fresh[0])
-    assert not torch.allclose(out[0, 3:], plain[0, 3:])
-    torch.testing.assert_close(out[1], plain[1])  # the other sample is untouched
-    # a reset at t = 0 discards the state passed in
-    reset0 = torch.zeros(2, 6, dtype=torch.bool)
-    reset0[:, 0] = True
-    from_zero, _, _ = cell(x, None, option)
-    torch.testing.assert_close(cell(x, state, option, reset0)[0], from_zero)
-
-
 @pytest.mark.parametrize("ablation", [{}, {"joint_p": True}, {"sep_v": True}], ids=["shared", "joint_p", "sep_v"])
 def test_factored_state_for_all_options_agrees_with_forward(ablation):
     torch.manual_seed(10)
@@ -555,8 +533,6 @@ def test_bad_call_arguments_raise_value_error():
         cell(torch.randn(2, IN), None, torch.zeros(2, dtype=torch.long))  # one step is a sequence of one
     with pytest.raises(ValueError, match="x must"):
         cell(torch.randn(2, 3, IN + 1), None, torch.zeros(2, 3, dtype=torch.long))
-    with pytest.raises(ValueError, match="reset"):
-        cell(torch.randn(2, 3, IN), None, torch.zeros(2, 3, dtype=torch.long), torch.zeros(2, 4))
     with pytest.raises(ValueError, match="selector='option'"):
         make_cell("standard").factored_state_all_options(torch.randn(2, IN))
 
