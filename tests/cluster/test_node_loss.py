@@ -8,7 +8,6 @@ the head, with no evaluation row lost or repeated; then a SIGKILLed driver is fi
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import subprocess
@@ -17,6 +16,7 @@ import time
 from pathlib import Path
 
 import pytest
+from tiny_experiment import read_results, tiny_experiment
 
 from soc_rllib.experiments import build_report
 from soc_rllib.experiments.result_keys import REPLAY_BUFFER_ENV_STEPS
@@ -26,30 +26,13 @@ LOCAL_SH = REPO / "cluster" / "local.sh"
 SOC_RLLIB = Path(sys.executable).parent / "soc-rllib"
 BUDGET = 4000
 # Four trials, two at a time (one per node), each evaluation checkpointed with its replay buffer.
-SPEC = f"""
-name: node_loss
-algorithms: [OC]
-environments: [MiniGrid-Empty-5x5-v0]
-seeds: [0, 1, 2, 3]
-budget_env_steps: {BUDGET}
-evaluation: {{interval_env_steps: 1000, episodes: 2}}
-training:
-  num_steps_sampled_before_learning_starts: 200
-  train_batch_size_per_learner: 160
-  replay_ratio: 4
-resources: {{num_env_runners: 0, num_envs_per_env_runner: 2, max_concurrent_trials: 2}}
-checkpoint: {{every_evaluations: 1}}
-max_failures: 3
-"""
-
-
-def read_results(experiment_dir: Path) -> dict[str, list[dict]]:
-    runs = {}
-    for path in experiment_dir.glob("*/result.json"):
-        lines = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
-        if lines:
-            runs[lines[0]["trial_key"]] = lines
-    return runs
+SPEC = tiny_experiment(
+    "node_loss",
+    budget=BUDGET,
+    seeds="[0, 1, 2, 3]",
+    resources="num_env_runners: 0, num_envs_per_env_runner: 2, max_concurrent_trials: 2",
+    extra="checkpoint: {every_evaluations: 1}\nmax_failures: 3\n",
+)
 
 
 def worker_node_id(address: str) -> str:

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 from ray.tune.search.variant_generator import generate_variants
+from tiny_experiment import tiny_experiment
 
 from soc_rllib.experiments import SpecError, load_spec, run_experiment
 from soc_rllib.experiments import result_keys as keys
@@ -15,19 +16,7 @@ from soc_rllib.experiments.runner import CARRIED_DIR, TUNER_STATE_FILE, _grid_wi
 from soc_rllib.experiments.trials import trial_key_of
 
 BUDGET = 2000
-PLAN = f"""
-name: carried
-algorithms: [OC]
-environments: [MiniGrid-Empty-5x5-v0]
-seeds: [0, 1]
-budget_env_steps: {BUDGET}
-evaluation: {{interval_env_steps: 1000, episodes: 2}}
-training:
-  num_steps_sampled_before_learning_starts: 200
-  train_batch_size_per_learner: 160
-  replay_ratio: 4
-resources: {{num_env_runners: 0, num_envs_per_env_runner: 2, max_concurrent_trials: 1}}
-"""
+PLAN = tiny_experiment("carried", budget=BUDGET)
 
 
 def earlier_run(tmp_path: Path, plan: str, reached: dict[int, int]) -> tuple[Path, Path]:

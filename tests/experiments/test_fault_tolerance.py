@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import signal
 import threading
@@ -11,36 +10,14 @@ import time
 from pathlib import Path
 
 import psutil
+from tiny_experiment import read_results, tiny_experiment
 
 from soc_rllib.experiments import run_experiment
 from soc_rllib.experiments.result_keys import REPLAY_BUFFER_ENV_STEPS
 
 BUDGET = 3000
 # Two trials one after the other; every evaluation (each 1,000 env steps) is checkpointed.
-SPEC = f"""
-name: faulty
-algorithms: [OC]
-environments: [MiniGrid-Empty-5x5-v0]
-seeds: [0, 1]
-budget_env_steps: {BUDGET}
-evaluation: {{interval_env_steps: 1000, episodes: 2}}
-training:
-  num_steps_sampled_before_learning_starts: 200
-  train_batch_size_per_learner: 160
-  replay_ratio: 4
-resources: {{num_env_runners: 0, num_envs_per_env_runner: 2, max_concurrent_trials: 1}}
-checkpoint: {{every_evaluations: 1}}
-max_failures: 2
-"""
-
-
-def read_results(experiment_dir: Path) -> dict[str, list[dict]]:
-    runs = {}
-    for path in experiment_dir.glob("*/result.json"):
-        lines = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
-        if lines:
-            runs[lines[0]["trial_key"]] = lines
-    return runs
+SPEC = tiny_experiment("faulty", budget=BUDGET, extra="checkpoint: {every_evaluations: 1}\nmax_failures: 2\n")
 
 
 class KillSecondTrial(threading.Thread):
@@ -101,20 +78,14 @@ def test_a_killed_trial_resumes_from_its_checkpoint(ray_session, tmp_path):
     assert all(group.n_planned == len(group.complete) for group in summary.report.groups)
 
 
-ENV_RUNNER_SPEC = f"""
-name: runner_killed
-algorithms: [SOC]
-environments: [MiniGrid-Empty-5x5-v0]
-seeds: [0]
-budget_env_steps: {BUDGET}
-evaluation: {{interval_env_steps: 1000, episodes: 2}}
-training:
-  num_steps_sampled_before_learning_starts: 200
-  train_batch_size_per_learner: 160
-  replay_ratio: 4
-resources: {{num_env_runners: 1, num_envs_per_env_runner: 2}}
-max_failures: 0
-"""
+ENV_RUNNER_SPEC = tiny_experiment(
+    "runner_killed",
+    budget=BUDGET,
+    seeds="[0]",
+    algorithms="[SOC]",
+    resources="num_env_runners: 1, num_envs_per_env_runner: 2",
+    extra="max_failures: 0\n",
+)
 
 
 def env_runner_processes() -> list[psutil.Process]:

@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 from ray.rllib.core.learner.learner import ENTROPY_KEY, POLICY_LOSS_KEY, VF_LOSS_KEY
 from tensorboardX.proto import event_pb2
+from tiny_experiment import tiny_experiment
 
 from soc_rllib.algorithms.soc.columns import INTER_Q_LOSS, INTRA_Q_LOSS, POLICY_LOSS, TERMINATION_LOSS
 from soc_rllib.experiments import SpecError, build_report, load_spec, run_experiment
@@ -28,19 +29,7 @@ from soc_rllib.experiments.trial_config import build_algorithm_config
 
 BUDGET = 2000
 # Four short trials, one at a time, so that an interruption finds some finished and some not.
-TINY = f"""
-name: tiny
-algorithms: [OC, SOC]
-environments: [MiniGrid-Empty-5x5-v0]
-seeds: [0, 1]
-budget_env_steps: {BUDGET}
-evaluation: {{interval_env_steps: 1000, episodes: 2}}
-training:
-  num_steps_sampled_before_learning_starts: 200
-  train_batch_size_per_learner: 160
-  replay_ratio: 4
-resources: {{num_env_runners: 0, num_envs_per_env_runner: 2, max_concurrent_trials: 1}}
-"""
+TINY = tiny_experiment("tiny", budget=BUDGET, algorithms="[OC, SOC]")
 
 
 def results_by_trial(experiment_dir: Path) -> dict[str, str]:
