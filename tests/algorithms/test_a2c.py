@@ -23,7 +23,7 @@ from soc_rllib.algorithms.a2c import losses
 from soc_rllib.algorithms.a2c.a2c import PRESET_KEYS
 from soc_rllib.algorithms.a2c.a2c_rl_module import A2CTorchRLModule
 from soc_rllib.algorithms.a2c.rollout_batch import A2CRolloutBatcher, pad_rows
-from soc_rllib.algorithms.presets import PRESETS, preset
+from soc_rllib.algorithms.presets import DEPARTURES, PRESETS, preset
 from soc_rllib.envs import make_env
 
 MINIGRID = "MiniGrid-Empty-5x5-v0"
@@ -242,6 +242,11 @@ def test_adam_epsilon_reaches_the_optimiser():
 
 
 # ---------------------------------------------------------------- config (no Ray needed)
+
+
+def test_the_default_gamma_is_the_presets_and_the_thesis_presets_keep_0_95():
+    assert A2CConfig().gamma == A2CConfig.from_preset("minigrid-doorkey").gamma == DEPARTURES["gamma"].value
+    assert A2CConfig.from_preset("minigrid-doorkey-thesis").gamma == 0.95
 
 
 @pytest.mark.parametrize(

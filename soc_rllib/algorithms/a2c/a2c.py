@@ -34,7 +34,7 @@ from soc_rllib.algorithms.a2c.a2c_rl_module import CORES, A2CTorchRLModule
 from soc_rllib.algorithms.a2c.rollout_batch import A2CRolloutBatcher
 from soc_rllib.algorithms.config_keywords import set_provided
 from soc_rllib.algorithms.network_settings import NETWORK_DEFAULTS, shared_model_config
-from soc_rllib.algorithms.presets import preset
+from soc_rllib.algorithms.presets import library_default, preset
 from soc_rllib.algorithms.validation import (
     check_discount_and_clipping,
     check_env,
@@ -73,8 +73,8 @@ class A2CConfig(AlgorithmConfig):
         self.encoder_hidden_size = NETWORK_DEFAULTS["encoder_hidden_size"]
         self.comm_num_heads = NETWORK_DEFAULTS["comm_num_heads"]
         self.comm_key_size = NETWORK_DEFAULTS["comm_key_size"]
-        # Losses: the usual A2C weights; gamma and lr as the thesis's MiniGrid tables.
-        self.gamma = 0.95
+        # Losses: the usual A2C weights; lr as the thesis's MiniGrid tables, gamma the library's (as its presets).
+        self.gamma = library_default("gamma")
         self.lr = 5e-4
         self.lambda_ = 0.95
         self.vf_loss_coeff = 0.5
