@@ -2,15 +2,9 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import pytest
 
-SCRIPT = Path(__file__).parents[2] / "benchmarks" / "env_stats.py"
-_spec = importlib.util.spec_from_file_location("env_stats", SCRIPT)
-env_stats = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(env_stats)
+from benchmarks import env_stats
 
 
 @pytest.mark.parametrize("variant", ["redrawn", "authors"])

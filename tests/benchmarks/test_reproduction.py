@@ -2,23 +2,16 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import shutil
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from benchmarks import reproduction
 from soc_rllib.experiments import RunSummary, build_report
 from soc_rllib.experiments.metrics import welch_p_value
-
-SCRIPT = Path(__file__).parents[2] / "benchmarks" / "reproduction.py"
-_spec = importlib.util.spec_from_file_location("reproduction", SCRIPT)
-reproduction = importlib.util.module_from_spec(_spec)
-sys.modules[_spec.name] = reproduction  # its dataclass looks its module up there
-_spec.loader.exec_module(reproduction)
 
 STUDY_DOORKEY = Path(__file__).parents[2] / "benchmarks" / "results" / "doorkey_study" / "study_doorkey"
 

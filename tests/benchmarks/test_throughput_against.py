@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
+from benchmarks import throughput_against
+
 BENCHMARKS = Path(__file__).parents[2] / "benchmarks"
-_spec = importlib.util.spec_from_file_location("throughput_against", BENCHMARKS / "throughput_against.py")
-throughput_against = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(throughput_against)
 
 
 def test_every_row_of_the_committed_throughput_table_is_read_with_its_numbers():

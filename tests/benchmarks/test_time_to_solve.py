@@ -2,19 +2,13 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
-from pathlib import Path
 
 import pytest
 import yaml
 
+from benchmarks import time_to_solve
 from soc_rllib.experiments import load_spec, parse_spec
-
-SCRIPT = Path(__file__).parents[2] / "benchmarks" / "time_to_solve.py"
-_spec = importlib.util.spec_from_file_location("time_to_solve", SCRIPT)
-time_to_solve = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(time_to_solve)
 
 
 def curve(*points):

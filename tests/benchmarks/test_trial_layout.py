@@ -2,18 +2,11 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import pytest
 import yaml
 
+from benchmarks import trial_layout
 from soc_rllib.experiments import parse_spec
-
-SCRIPT = Path(__file__).parents[2] / "benchmarks" / "trial_layout.py"
-_spec = importlib.util.spec_from_file_location("trial_layout", SCRIPT)
-trial_layout = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(trial_layout)
 
 
 @pytest.mark.parametrize("layout", list(trial_layout.LAYOUTS))
