@@ -26,7 +26,7 @@ def test_epsilon_greedy_option_probs():
     # greedy option 1 gets 1 - 0.3 + 0.3/3 = 0.8, others 0.3/3 = 0.1
     assert close(P.epsilon_greedy_option_probs(q, 0.3), [[0.1, 0.8, 0.1]])
     # expectation: 0.1*1 + 0.8*3 + 0.1*2 = 2.7
-    assert close(L.option_values(q, P.epsilon_greedy_option_probs(q, 0.3)), [2.7])
+    assert close(L.state_values(q, P.epsilon_greedy_option_probs(q, 0.3)), [2.7])
 
 
 def test_boltzmann_option_probs():

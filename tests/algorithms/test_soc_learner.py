@@ -11,7 +11,7 @@ from test_soc_module import MINIGRID, batched_initial_state, build_module
 
 from soc_rllib import OCConfig, SOCConfig
 from soc_rllib.algorithms.soc.columns import ALPHA_LOSS, LOSS_MASK, OPTIONS, POLICY_LOSS, SEQUENCE_LENGTHS
-from soc_rllib.algorithms.soc.soc_learner import option_value, soc_loss_terms
+from soc_rllib.algorithms.soc.soc_learner import configured_state_value, soc_loss_terms
 from soc_rllib.envs import make_env
 
 N, T = 4, 6
@@ -74,15 +74,15 @@ def test_targets_come_from_the_target_critics_heads_and_trunks_alone(config_cls)
 def test_option_value_max_and_the_expectation_under_the_policy_over_options_by_hand():
     q = torch.tensor([[1.0, 2.0, 4.0]])
     greedy = SOCConfig().training(option_value="max")
-    assert option_value(q, greedy).item() == pytest.approx(4.0)
+    assert configured_state_value(q, greedy).item() == pytest.approx(4.0)
     epsilon = SOCConfig().training(option_value="policy", option_epsilon=0.3)
     # (1 - 0.3) * 4 + 0.3 * (1 + 2 + 4) / 3
-    assert option_value(q, epsilon).item() == pytest.approx(3.5)
+    assert configured_state_value(q, epsilon).item() == pytest.approx(3.5)
     boltzmann = SOCConfig().training(option_value="policy", option_selection="boltzmann", option_temperature=2.0)
     weights = torch.softmax(q / 2.0, dim=-1)
-    assert option_value(q, boltzmann).item() == pytest.approx(float((weights * q).sum()))
+    assert configured_state_value(q, boltzmann).item() == pytest.approx(float((weights * q).sum()))
     # Under the policy, the greedy option's termination advantage is positive: beta is pushed down.
-    assert q[0, 2] - option_value(q, epsilon) > 0
+    assert q[0, 2] - configured_state_value(q, epsilon) > 0
 
 
 def test_learned_alpha_has_its_own_loss_and_scales_the_policy_loss():

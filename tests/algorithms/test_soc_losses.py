@@ -90,14 +90,14 @@ def test_masked_mean_rejects_float_mask_and_shape_mismatch():
 
 def test_option_values_greedy_is_max_over_options():
     q = T([[1.0, 3.0, 2.0], [0.0, -1.0, -2.0]])
-    assert close(L.option_values(q), [3.0, 0.0])
+    assert close(L.state_values(q), [3.0, 0.0])
 
 
 def test_option_values_expectation_under_given_option_probs():
     q = T([[1.0, 3.0, 2.0], [0.0, -1.0, -2.0]])
     probs = T([[0.5, 0.5, 0.0], [0.0, 0.0, 1.0]])
     # row 0: 0.5*1 + 0.5*3 = 2; row 1: 1*(-2) = -2
-    assert close(L.option_values(q, probs), [2.0, -2.0])
+    assert close(L.state_values(q, probs), [2.0, -2.0])
 
 
 # --------------------------------------------------------------------------- #
@@ -338,7 +338,7 @@ def test_termination_loss_gradient_reaches_only_beta():
 def test_termination_loss_with_option_values_from_q_psi():
     # Q_psi(s', .) = [1, 4]; the acting option is 0: A = 1 - max(1, 4) = -3
     q_psi_next = T([[1.0, 4.0]])
-    v_next = L.option_values(q_psi_next)
+    v_next = L.state_values(q_psi_next)
     beta = T([0.1])
     # 0.1 * (-3) = -0.3
     assert close(L.termination_loss(beta, q_psi_next[:, 0], v_next, T([False])), -0.3)

@@ -47,7 +47,7 @@ __all__ = [
     "intra_q_target",
     "lambda_returns",
     "margin_loss",
-    "option_values",
+    "state_values",
     "termination_loss",
 ]
 
@@ -89,7 +89,7 @@ def _twin_squared_error_loss(predictions: Sequence[Tensor], target: Tensor, mask
 # --------------------------------------------------------------------------- #
 
 
-def option_values(q_psi: Tensor, option_probs: Tensor | None = None) -> Tensor:
+def state_values(q_psi: Tensor, option_probs: Tensor | None = None) -> Tensor:
     """Option-level state value V_psi(s) (thesis eq. 3.13).
 
     ``V_psi(s) = max_omega Q_psi(s, omega)`` for the greedy policy over options
@@ -141,7 +141,7 @@ def intra_q_target(
         beta_next: beta_omega(s_{t+1}) for the option omega_t that acted, ``[*B]``.
         q_psi_target_next_current_option: target inter-Q Qbar_psi(s_{t+1}, omega_t), ``[*B]``
             (with twins, the caller takes the min of the two target copies).
-        v_psi_next: V_psi(s_{t+1}) from :func:`option_values`, ``[*B]``.
+        v_psi_next: V_psi(s_{t+1}) from :func:`state_values`, ``[*B]``.
 
     Returns:
         y, shape ``[*B]``, detached (no gradient flows into any input).
@@ -400,7 +400,7 @@ def termination_loss(
     Args:
         beta_next: beta_{omega_t}(s_{t+1}) in [0, 1], ``[*B]``.
         q_psi_next_current_option: Q_psi(s_{t+1}, omega_t), ``[*B]``.
-        v_psi_next: V_psi(s_{t+1}) from :func:`option_values`, ``[*B]``.
+        v_psi_next: V_psi(s_{t+1}) from :func:`state_values`, ``[*B]``.
         terminated: bool (or 0/1 float) environment termination at s_{t+1}, ``[*B]``.
         margin: xi, the termination regulariser (default 0, as in the thesis): a
             number, or one per step ``[*B]`` (a learned xi, held constant here).

@@ -1,7 +1,7 @@
 """The policy over options pi_Omega and call-and-return option execution, as pure functions of tensors.
 
 The RLModule acts with them (pick an option, sample its termination, keep or switch it); the Learner takes
-pi_Omega's probabilities for the option value V under pi_Omega (``losses.option_values``, eq. 3.15).
+pi_Omega's probabilities for the option value V under pi_Omega (``losses.state_values``, eq. 3.15).
 Batched over a leading ``[*B]``, per-option tensors with a trailing ``[n_options]`` axis, as in ``losses``.
 """
 
@@ -17,7 +17,7 @@ def epsilon_greedy_option_probs(q_psi: Tensor, epsilon: float) -> Tensor:
     """Probabilities of the epsilon-greedy policy over options on ``q_psi``.
 
     ``pi_Omega(omega | s) = (1 - epsilon) [omega = argmax Q_psi(s, .)] + epsilon / |Omega|``.
-    Feed it to :func:`option_values` for the expected value under pi_Omega.
+    Feed it to ``losses.state_values`` for the expected value under pi_Omega.
 
     Args:
         q_psi: shape ``[*B, n_options]`` (typically ``min(Q_psi1, Q_psi2)``).

@@ -57,7 +57,7 @@ def gather_last(values: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
     return values.gather(-1, index.unsqueeze(-1)).squeeze(-1)
 
 
-def option_value(q_psi: torch.Tensor, config) -> torch.Tensor:
+def configured_state_value(q_psi: torch.Tensor, config) -> torch.Tensor:
     """V_psi(s) of ``q_psi [*, O]``: the max (eq. 3.13) or the expectation under pi_Omega (eq. 3.15).
 
     ``config.option_value == "policy"`` takes the expectation under the policy over
@@ -65,9 +65,9 @@ def option_value(q_psi: torch.Tensor, config) -> torch.Tensor:
     greedy option's advantage is positive, so its beta is pushed down.
     """
     if config.option_value == "max":
-        return losses.option_values(q_psi)
+        return losses.state_values(q_psi)
     probs = policy_over_options_probs(q_psi, config.option_selection, config.option_epsilon, config.option_temperature)
-    return losses.option_values(q_psi, probs)
+    return losses.state_values(q_psi, probs)
 
 
 class PolicyTerms(NamedTuple):
@@ -137,7 +137,7 @@ def intra_option_target(
     options, rewards, terminated = batch[OPTIONS], batch[Columns.REWARDS], batch[Columns.TERMINATEDS]
     beta = beta_next.detach()
     q_next_current_option = gather_last(q_psi_next_target, options)
-    v_next = option_value(q_psi_next_target, config)
+    v_next = configured_state_value(q_psi_next_target, config)
     if config.td_lambda == 0.0:
         return losses.intra_q_target(rewards, terminated, config.gamma, beta, q_next_current_option, v_next)
     u_next = (1.0 - beta) * q_next_current_option + beta * v_next
@@ -182,7 +182,7 @@ def soc_loss_terms(module, config, batch: dict[str, Any], fwd_out: dict[str, tor
         TERMINATION_LOSS: losses.termination_loss(
             beta_next,
             gather_last(q_psi_next_online, options),
-            option_value(q_psi_next_online, config),
+            configured_state_value(q_psi_next_online, config),
             batch[Columns.TERMINATEDS],
             margin_per_option.detach()[options.long()],
             mask,
