@@ -32,16 +32,8 @@ from collections.abc import Mapping
 from typing import Any
 
 from ray.rllib.algorithms.algorithm_config import AlgorithmConfig
-from ray.rllib.algorithms.ppo import PPOConfig
-from ray.rllib.algorithms.ppo.ppo import (
-    LEARNER_RESULTS_CURR_ENTROPY_COEFF_KEY,
-    LEARNER_RESULTS_CURR_KL_COEFF_KEY,
-    LEARNER_RESULTS_KL_KEY,
-    LEARNER_RESULTS_VF_EXPLAINED_VAR_KEY,
-    LEARNER_RESULTS_VF_LOSS_UNCLIPPED_KEY,
-)
 from ray.rllib.core import ALL_MODULES, DEFAULT_MODULE_ID
-from ray.rllib.core.learner.learner import DEFAULT_OPTIMIZER, ENTROPY_KEY, LR_KEY, POLICY_LOSS_KEY, VF_LOSS_KEY, Learner
+from ray.rllib.core.learner.learner import LR_KEY, Learner
 from ray.rllib.utils.metrics import (
     ENV_RUNNER_RESULTS,
     ENV_RUNNER_SAMPLING_TIMER,
@@ -61,29 +53,13 @@ from ray.rllib.utils.metrics import (
 from ray.tune.result import TIME_TOTAL_S, TIMESTEPS_TOTAL
 from ray.tune.utils import flatten_dict
 
-from soc_rllib.algorithms.a2c.a2c import A2CConfig
-from soc_rllib.algorithms.a2c.a2c_learner import MEAN_ADVANTAGE_KEY, MEAN_VALUE_KEY
+from soc_rllib.algorithms.reported_series import ReportedSeries
 from soc_rllib.algorithms.soc.columns import (
-    ALPHA,
-    ALPHA_LOSS,
-    INTER_Q_LOSS,
-    INTRA_Q_LOSS,
-    MARGIN_LOSS,
-    MEAN_BETA,
-    MEAN_INTER_Q,
-    MEAN_INTRA_Q,
     NUM_TRANSITIONS_TRAINED_LIFETIME,
     OPTION_MEAN_DURATION,
     OPTION_STATS,
     OPTION_TERMINATION_RATE,
-    POLICY_ENTROPY,
-    POLICY_LOSS,
-    TERMINATION_LOSS,
-    TERMINATION_MARGIN,
 )
-from soc_rllib.algorithms.soc.option_counts import option_metric_names
-from soc_rllib.algorithms.soc.soc import SOCConfig
-from soc_rllib.algorithms.soc.soc_learner import ALPHA_COMPONENT, COMPONENTS, MARGIN_COMPONENT
 
 # Counters and evaluation (the last value at the report).
 ENV_STEPS = "env_steps"
@@ -136,79 +112,36 @@ TIMERS_REPORTED = {
     ITERATION_S: TRAINING_ITERATION_TIMER,
 }
 
-# The learner metrics of each algorithm family (RLlib's per-optimizer ones are added by learner_metrics).
-SOC_LEARNER_METRICS = (
-    INTER_Q_LOSS,
-    INTRA_Q_LOSS,
-    POLICY_LOSS,
-    TERMINATION_LOSS,
-    MEAN_INTER_Q,
-    MEAN_INTRA_Q,
-    POLICY_ENTROPY,
-    MEAN_BETA,
-    ALPHA,
-    TERMINATION_MARGIN,
-)
-A2C_LEARNER_METRICS = (POLICY_LOSS_KEY, VF_LOSS_KEY, ENTROPY_KEY, MEAN_ADVANTAGE_KEY, MEAN_VALUE_KEY)
-PPO_LEARNER_METRICS = (
-    POLICY_LOSS_KEY,
-    VF_LOSS_KEY,
-    LEARNER_RESULTS_VF_LOSS_UNCLIPPED_KEY,
-    LEARNER_RESULTS_VF_EXPLAINED_VAR_KEY,
-    ENTROPY_KEY,
-    LEARNER_RESULTS_KL_KEY,
-    LEARNER_RESULTS_CURR_ENTROPY_COEFF_KEY,
-)
 
-
-def active_mechanism_metric(option: int, mechanism: int) -> str:
-    """SOC's learner metric: 1 when ``mechanism`` is among ``option``'s top-k (a report: the fraction of updates)."""
-    return f"active_mechanisms/option_{option}/mechanism_{mechanism}"
+def reported_series(config: AlgorithmConfig) -> ReportedSeries:
+    """The config's own series (its class declares them: ``soc_rllib.algorithms.reported_series``)."""
+    if not hasattr(config, "reported_series"):
+        raise TypeError(
+            f"{type(config).__name__} has no reported_series(): an algorithm's config declares the learner "
+            "metrics, optimizers and option statistics its trials report (soc_rllib.algorithms.reported_series)"
+        )
+    return config.reported_series()
 
 
 def learner_metrics(config: AlgorithmConfig) -> tuple[str, ...]:
     """The names the trial's learner logs under ``learners/default_policy`` (RLlib's counters left out)."""
-    if isinstance(config, SOCConfig):
-        names = list(SOC_LEARNER_METRICS)
-        if config.state_abstraction:
-            names += [
-                active_mechanism_metric(option, mechanism)
-                for option in range(config.num_options)
-                for mechanism in range(config.num_mechanisms)
-            ]
-        optimizers = COMPONENTS
-        if config.target_entropy is not None:  # a learned temperature: its loss and optimizer
-            names.append(ALPHA_LOSS)
-            optimizers = (*optimizers, ALPHA_COMPONENT)
-        if config.target_option_duration is not None:  # a learned margin: its loss and optimizer
-            names.append(MARGIN_LOSS)
-            optimizers = (*optimizers, MARGIN_COMPONENT)
-    elif isinstance(config, A2CConfig):
-        names, optimizers = list(A2C_LEARNER_METRICS), (DEFAULT_OPTIMIZER,)
-    elif isinstance(config, PPOConfig):
-        names, optimizers = list(PPO_LEARNER_METRICS), (DEFAULT_OPTIMIZER,)
-        if config.use_kl_loss:
-            names.append(LEARNER_RESULTS_CURR_KL_COEFF_KEY)
-    else:
-        raise TypeError(f"{type(config).__name__}: no learner metric names; list them in {__name__}.learner_metrics")
-    names.append(Learner.TOTAL_LOSS_KEY)
-    names += [f"{optimizer}_{LR_KEY}" for optimizer in optimizers]
+    series = reported_series(config)
+    names = [*series.learner_metrics, Learner.TOTAL_LOSS_KEY]
+    names += [f"{optimizer}_{LR_KEY}" for optimizer in series.optimizers]
     # RLlib logs each optimizer's gradient norm when it clips by global norm or is asked to.
     if config.log_gradients or (config.grad_clip and config.grad_clip_by == "global_norm"):
-        names += [f"gradients_{optimizer}_global_norm" for optimizer in optimizers]
+        names += [f"gradients_{optimizer}_global_norm" for optimizer in series.optimizers]
     return tuple(names)
 
 
 def option_metrics(config: AlgorithmConfig) -> tuple[str, ...]:
-    """The option statistics SOC-family algorithms log under ``options`` (none for other algorithms)."""
-    if not isinstance(config, SOCConfig):
-        return ()
-    return option_metric_names(config.num_options)
+    """The option statistics the trial's EnvRunners log under ``options`` (none for algorithms without options)."""
+    return reported_series(config).option_metrics
 
 
 def replay_buffer_keys(config: AlgorithmConfig) -> tuple[str, ...]:
-    """The replay buffer's size keys of the off-policy (SOC-family) algorithms; none for on-policy ones."""
-    return (REPLAY_BUFFER_ENV_STEPS, REPLAY_BUFFER_EPISODES) if isinstance(config, SOCConfig) else ()
+    """The replay buffer's size keys of the off-policy algorithms; none for on-policy ones."""
+    return (REPLAY_BUFFER_ENV_STEPS, REPLAY_BUFFER_EPISODES) if reported_series(config).replay_buffer else ()
 
 
 def trial_keys(config: AlgorithmConfig) -> tuple[str, ...]:

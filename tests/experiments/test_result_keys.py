@@ -25,7 +25,7 @@ from ray.rllib.utils.metrics import (
 from ray.tune.utils import flatten_dict
 
 from soc_rllib import A2CConfig, OCConfig, PPOLSTMConfig, SACRecurrentConfig
-from soc_rllib.algorithms.soc.columns import NUM_TRANSITIONS_TRAINED_LIFETIME, OPTION_STATS
+from soc_rllib.algorithms.soc.columns import NUM_TRANSITIONS_TRAINED_LIFETIME, OPTION_STATS, active_mechanism_metric
 from soc_rllib.experiments import result_keys as keys
 
 # What RLlib's Learner logs besides the algorithm's metrics: counters and sync bookkeeping, not reported.
@@ -77,7 +77,7 @@ def test_interval_means_weight_learner_metrics_by_trained_and_timers_by_sampled_
 
 def test_soc_family_reports_its_own_trained_counter_options_and_mechanisms():
     config = fast_config()
-    mechanism = keys.active_mechanism_metric(1, 2)
+    mechanism = active_mechanism_metric(1, 2)
     learner = {"mean_beta": 0.2, "active_mechanisms": {"option_1": {"mechanism_2": 1.0}}}
     options = {"mean_duration_steps": 4.0, "termination_rate": 0.25}
     interval = keys.IntervalMetrics(config)
@@ -114,14 +114,14 @@ def test_soc_family_reports_its_own_trained_counter_options_and_mechanisms():
 
 def test_trial_keys_list_each_algorithms_own_learner_metrics():
     soc = keys.trial_keys(fast_config())
-    assert keys.LEARNER_PREFIX + keys.active_mechanism_metric(2, 3) in soc
-    assert keys.LEARNER_PREFIX + keys.active_mechanism_metric(3, 0) not in soc  # three options
+    assert keys.LEARNER_PREFIX + active_mechanism_metric(2, 3) in soc
+    assert keys.LEARNER_PREFIX + active_mechanism_metric(3, 0) not in soc  # three options
     oc = keys.trial_keys(fast_config(OCConfig))
     assert not any("active_mechanisms" in key for key in oc) and keys.MEAN_OPTION_DURATION in oc
     a2c = keys.trial_keys(A2CConfig().environment(MINIGRID))
     assert keys.LEARNER_PREFIX + "vf_loss" in a2c and not any(key.startswith(keys.OPTIONS_PREFIX) for key in a2c)
     assert keys.REPLAY_BUFFER_ENV_STEPS in soc and keys.REPLAY_BUFFER_ENV_STEPS not in a2c  # on-policy: no buffer
-    with pytest.raises(TypeError, match="no learner metric names"):
+    with pytest.raises(TypeError, match="has no reported_series"):
         keys.learner_metrics(object())
 
 

@@ -19,7 +19,13 @@ from ray.rllib.core.learner.learner import ENTROPY_KEY, POLICY_LOSS_KEY, VF_LOSS
 from tensorboardX.proto import event_pb2
 from tiny_experiment import tiny_experiment
 
-from soc_rllib.algorithms.soc.columns import INTER_Q_LOSS, INTRA_Q_LOSS, POLICY_LOSS, TERMINATION_LOSS
+from soc_rllib.algorithms.soc.columns import (
+    INTER_Q_LOSS,
+    INTRA_Q_LOSS,
+    POLICY_LOSS,
+    TERMINATION_LOSS,
+    active_mechanism_metric,
+)
 from soc_rllib.experiments import SpecError, build_report, load_spec, run_experiment
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.metrics import auc_normalised
@@ -193,7 +199,7 @@ WATCHED = {
     "SOC": (
         *(LEARNER + name for name in (INTER_Q_LOSS, INTRA_Q_LOSS, POLICY_LOSS, TERMINATION_LOSS)),
         *(LEARNER + name for name in ("mean_inter_q", "mean_intra_q", "policy_entropy", "mean_beta", "alpha")),
-        LEARNER + keys.active_mechanism_metric(0, 0),
+        LEARNER + active_mechanism_metric(0, 0),
         keys.MEAN_OPTION_DURATION,
         keys.TERMINATION_RATE,
     ),

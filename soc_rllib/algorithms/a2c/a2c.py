@@ -16,6 +16,7 @@ from typing import Any
 from ray.rllib.algorithms.algorithm import Algorithm
 from ray.rllib.algorithms.algorithm_config import AlgorithmConfig, NotProvided
 from ray.rllib.connectors.learner import LearnerConnectorPipeline
+from ray.rllib.core.learner.learner import ENTROPY_KEY, POLICY_LOSS_KEY, VF_LOSS_KEY
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 from ray.rllib.execution.rollout_ops import synchronous_parallel_sample
 from ray.rllib.utils.annotations import override
@@ -29,12 +30,13 @@ from ray.rllib.utils.metrics import (
     TIMERS,
 )
 
-from soc_rllib.algorithms.a2c.a2c_learner import A2CTorchLearner
+from soc_rllib.algorithms.a2c.a2c_learner import MEAN_ADVANTAGE_KEY, MEAN_VALUE_KEY, A2CTorchLearner
 from soc_rllib.algorithms.a2c.a2c_rl_module import CORES, A2CTorchRLModule
 from soc_rllib.algorithms.a2c.rollout_batch import A2CRolloutBatcher
 from soc_rllib.algorithms.config_keywords import set_provided
 from soc_rllib.algorithms.network_settings import NETWORK_DEFAULTS, shared_model_config
 from soc_rllib.algorithms.presets import library_default, preset
+from soc_rllib.algorithms.reported_series import ReportedSeries
 from soc_rllib.algorithms.validation import (
     check_discount_and_clipping,
     check_env,
@@ -169,6 +171,10 @@ class A2CConfig(AlgorithmConfig):
     @override(AlgorithmConfig)
     def get_default_rl_module_spec(self) -> RLModuleSpec:
         return RLModuleSpec(module_class=A2CTorchRLModule)
+
+    def reported_series(self) -> ReportedSeries:
+        """What its trials report beyond the common keys (``experiments.result_keys``)."""
+        return ReportedSeries((POLICY_LOSS_KEY, VF_LOSS_KEY, ENTROPY_KEY, MEAN_ADVANTAGE_KEY, MEAN_VALUE_KEY))
 
     @override(AlgorithmConfig)
     def get_default_learner_class(self) -> type[A2CTorchLearner]:

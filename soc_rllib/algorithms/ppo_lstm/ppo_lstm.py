@@ -11,10 +11,19 @@ MiniGrid would.
 from __future__ import annotations
 
 from ray.rllib.algorithms.ppo import PPOConfig
+from ray.rllib.algorithms.ppo.ppo import (
+    LEARNER_RESULTS_CURR_ENTROPY_COEFF_KEY,
+    LEARNER_RESULTS_CURR_KL_COEFF_KEY,
+    LEARNER_RESULTS_KL_KEY,
+    LEARNER_RESULTS_VF_EXPLAINED_VAR_KEY,
+    LEARNER_RESULTS_VF_LOSS_UNCLIPPED_KEY,
+)
+from ray.rllib.core.learner.learner import ENTROPY_KEY, POLICY_LOSS_KEY, VF_LOSS_KEY
 from ray.rllib.utils.annotations import override
 
 from soc_rllib.algorithms.connectors import FloatObservationsMixin
-from soc_rllib.algorithms.presets import preset
+from soc_rllib.algorithms.presets import library_default, preset
+from soc_rllib.algorithms.reported_series import ReportedSeries
 from soc_rllib.algorithms.validation import check_discount_and_clipping, check_learning_rate
 
 # 7x7 MiniGrid view -> 1x1 after three 2x2 convolutions (stride 1).
@@ -28,19 +37,36 @@ LSTM_MODEL_CONFIG = {
 }
 
 
+PPO_LEARNER_METRICS = (
+    POLICY_LOSS_KEY,
+    VF_LOSS_KEY,
+    LEARNER_RESULTS_VF_LOSS_UNCLIPPED_KEY,
+    LEARNER_RESULTS_VF_EXPLAINED_VAR_KEY,
+    ENTROPY_KEY,
+    LEARNER_RESULTS_KL_KEY,
+    LEARNER_RESULTS_CURR_ENTROPY_COEFF_KEY,
+)
+"""What RLlib's PPO Learner logs every update (its KL coefficient too when the KL loss is on)."""
+
+
 class PPOLSTMConfig(FloatObservationsMixin, PPOConfig):
     """PPOConfig with an LSTM model and float casting of image observations."""
 
     def __init__(self, algo_class: type | None = None) -> None:
         super().__init__(algo_class=algo_class)
         self.rl_module(model_config=dict(LSTM_MODEL_CONFIG))
-        self.gamma = 0.95
+        self.gamma = library_default("gamma")
 
     @classmethod
     def from_preset(cls, name: str) -> PPOLSTMConfig:
         """The domain's env, learning rate and discount (the thesis tables' shared keys)."""
         settings = preset(name)
         return cls().environment(settings["env"]).training(lr=settings["lr"], gamma=settings["gamma"])
+
+    def reported_series(self) -> ReportedSeries:
+        """What its trials report beyond the common keys (``experiments.result_keys``)."""
+        kl_coefficient = (LEARNER_RESULTS_CURR_KL_COEFF_KEY,) if self.use_kl_loss else ()
+        return ReportedSeries((*PPO_LEARNER_METRICS, *kl_coefficient))
 
     @override(PPOConfig)
     def validate(self) -> None:

@@ -55,3 +55,8 @@ OPTION_MEAN_DURATION = "mean_duration_steps"
 """Steps per option call, over every option."""
 OPTION_TERMINATION_RATE = "termination_rate"
 """Beta firings per step."""
+
+
+def active_mechanism_metric(option: int, mechanism: int) -> str:
+    """The learner metric that is 1 when ``mechanism`` is among ``option``'s top-k (a report: the fraction of updates)."""
+    return f"active_mechanisms/option_{option}/mechanism_{mechanism}"

@@ -51,13 +51,17 @@ from ray.rllib.utils.serialization import deserialize_type
 from soc_rllib.algorithms.config_keywords import set_provided
 from soc_rllib.algorithms.network_settings import NETWORK_DEFAULTS, shared_model_config
 from soc_rllib.algorithms.presets import library_default, preset
+from soc_rllib.algorithms.reported_series import ReportedSeries
 from soc_rllib.algorithms.soc.columns import (
+    ALPHA_LOSS,
+    MARGIN_LOSS,
     NUM_TRANSITIONS_TRAINED_LIFETIME,
     OPTION_STATS,
     REPLAY_RATIO,
     SEQUENCE_LENGTHS,
+    active_mechanism_metric,
 )
-from soc_rllib.algorithms.soc.option_counts import OptionCounts
+from soc_rllib.algorithms.soc.option_counts import OptionCounts, option_metric_names
 from soc_rllib.algorithms.soc.sequence_replay import SequenceEpisodeReplayBuffer
 from soc_rllib.algorithms.validation import (
     check_bool,
@@ -427,6 +431,26 @@ class SOCConfig(AlgorithmConfig):
         from soc_rllib.algorithms.soc.soc_rl_module import SOCTorchRLModule
 
         return RLModuleSpec(module_class=SOCTorchRLModule)
+
+    def reported_series(self) -> ReportedSeries:
+        """What its trials report beyond the common keys (``experiments.result_keys``)."""
+        from soc_rllib.algorithms.soc import soc_learner
+
+        names = list(soc_learner.LOGGED_METRICS)
+        optimizers = list(soc_learner.COMPONENTS)
+        if self.state_abstraction:
+            names += [
+                active_mechanism_metric(o, m) for o in range(self.num_options) for m in range(self.num_mechanisms)
+            ]
+        if self.target_entropy is not None:  # a learned temperature: its loss and optimizer
+            names.append(ALPHA_LOSS)
+            optimizers.append(soc_learner.ALPHA_COMPONENT)
+        if self.target_option_duration is not None:  # a learned margin: its loss and optimizer
+            names.append(MARGIN_LOSS)
+            optimizers.append(soc_learner.MARGIN_COMPONENT)
+        return ReportedSeries(
+            tuple(names), tuple(optimizers), option_metric_names(self.num_options), replay_buffer=True
+        )
 
     @override(AlgorithmConfig)
     def get_default_learner_class(self):

@@ -38,6 +38,7 @@ from soc_rllib.algorithms.soc.columns import (
     TARGET_CRITIC_HIDDEN,
     TERMINATION_LOSS,
     TERMINATION_MARGIN,
+    active_mechanism_metric,
 )
 from soc_rllib.algorithms.soc.policy_over_options import policy_over_options_probs
 from soc_rllib.algorithms.target_networks import polyak_update
@@ -49,6 +50,19 @@ COMPONENTS = ("critic", "actor", "termination")
 ALPHA_COMPONENT = "alpha"
 MARGIN_COMPONENT = "margin"
 """Optimizer names: one per component; ``alpha`` and ``margin`` only when they are learned."""
+LOGGED_METRICS = (
+    INTER_Q_LOSS,
+    INTRA_Q_LOSS,
+    POLICY_LOSS,
+    TERMINATION_LOSS,
+    MEAN_INTER_Q,
+    MEAN_INTRA_Q,
+    POLICY_ENTROPY,
+    MEAN_BETA,
+    ALPHA,
+    TERMINATION_MARGIN,
+)
+"""What every update logs; the learned alpha's and margin's losses and the active mechanisms by setting."""
 
 
 def gather_last(values: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
@@ -275,7 +289,7 @@ class SOCTorchLearner(TorchLearner):
                 for option, row in enumerate(active.tolist()):
                     for mechanism, is_active in enumerate(row):
                         self.metrics.log_value(
-                            (module_id, f"active_mechanisms/option_{option}/mechanism_{mechanism}"),
+                            (module_id, active_mechanism_metric(option, mechanism)),
                             float(is_active),
                             window=1,
                         )
