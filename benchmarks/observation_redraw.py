@@ -96,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     env_config = yaml.safe_load(args.env_config) or {}
     rows = {}
     for item in args.checkpoints:
-        label, _, checkpoint = item.partition("=")
+        label, _, checkpoint = item.rpartition("=")  # labels may hold "=" (top_k=4), paths do not
         if not checkpoint:
             raise SystemExit(f"{item!r}: expected LABEL=CHECKPOINT_DIR")
         rows[label] = returns_under(checkpoint, args.env, env_config, args.episodes, args.seed)
