@@ -15,7 +15,8 @@
 # `add-worker`), so that `down` stops exactly those processes.
 # Settings: SOC_RLLIB_CLUSTER_DIR (default /tmp/soc_rllib_cluster), SOC_RLLIB_GCS_PORT (6380),
 # SOC_RLLIB_DASHBOARD_PORT (8265), SOC_RLLIB_AGENT_PORT (52401, and the next one),
-# SOC_RLLIB_CLIENT_PORT (6381); RAY (the ray executable; default: the repository's .venv).
+# SOC_RLLIB_CLIENT_PORT (6381); RAY (the ray executable; default: the repository's .venv);
+# RAY_AUTH_MODE / RAY_AUTH_TOKEN / RAY_AUTH_TOKEN_PATH as Ray reads them (token authentication by default).
 set -euo pipefail
 
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -81,6 +82,13 @@ up() {
         exit 1
     fi
     mkdir -p "$STATE_DIR"
+    # Ray starts nodes with token authentication unless RAY_AUTH_MODE=disabled, and `ray start` wants
+    # the token to exist already: make ~/.ray/auth_token if no token is set (RAY_AUTH_TOKEN,
+    # RAY_AUTH_TOKEN_PATH or that file). Both nodes, and every driver and `ray job submit` on this
+    # machine, then find the same one.
+    if [ "${RAY_AUTH_MODE:-token}" != disabled ]; then
+        "$RAY" get-auth-token --generate > /dev/null
+    fi
     # setsid: the nodes and everything they spawn share a new session, whatever this shell is.
     setsid bash -c '
         set -e
