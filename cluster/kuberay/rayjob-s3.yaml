@@ -17,6 +17,9 @@ spec:
   ttlSecondsAfterFinished: 600
   rayClusterSpec:
     rayVersion: "2.61.0"
+    # Ray 2.61 starts every node with token authentication: KubeRay (v1.5.1 or newer) makes the token,
+    # a Secret named after the cluster, and gives it to every pod (cluster/README.md, "Authentication").
+    authOptions: {mode: token}
     enableInTreeAutoscaling: true
     headGroupSpec:
       rayStartParams:

@@ -90,6 +90,8 @@ def check_ray_cluster_spec(spec: dict, where: str, claims: set[str], object_stor
     problems = []
     if spec.get("rayVersion") != ray.__version__:
         problems.append(f"{where}.rayVersion: {spec.get('rayVersion')!r}, the package is tested with {ray.__version__}")
+    if spec.get("authOptions", {}).get("mode") != "token":
+        problems.append(f"{where}.authOptions.mode: must be 'token' (Ray {ray.__version__}'s nodes start with a token)")
     groups = [("headGroupSpec", spec.get("headGroupSpec"))] + [
         (f"workerGroupSpecs[{index}]", group) for index, group in enumerate(spec.get("workerGroupSpecs", []))
     ]
@@ -190,6 +192,7 @@ def drop_the_workers_credentials(documents: dict[str, dict]) -> None:
         (lambda docs: docs["rayjob-s3.yaml"]["spec"].update(entrypoint="soc-rllib tune tune_configs/smoke.yaml"
                                                                        " --storage results"), "or a bucket URI"),
         (drop_the_workers_credentials, "object storage needs"),
+        (lambda docs: docs["rayjob.yaml"]["spec"]["rayClusterSpec"].pop("authOptions"), "authOptions.mode"),
     ],
 )  # fmt: skip
 def test_the_schema_check_catches_broken_manifests(break_it, expected):
