@@ -31,7 +31,6 @@ from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments import run_experiment
 from soc_rllib.experiments.metrics import ALPHA, welch_p_value
 from soc_rllib.experiments.report import (
-    COMPLETE,
     METRIC_AUC,
     METRIC_V,
     METRICS,
@@ -428,8 +427,7 @@ def collect(directory: Path, results: Path | None = None) -> Path:
 
 
 def complete_trials(directory: Path) -> set[str]:
-    experiment = load_experiment(directory)
-    return {run.trial_key for run in experiment.runs if run.status(experiment.budget_env_steps) == COMPLETE}
+    return {run.trial_key for run in load_experiment(directory).complete_runs()}
 
 
 def run(storage: Path, names: list[str]) -> bool:

@@ -34,7 +34,7 @@ from soc_rllib.algorithms.threads import set_learner_threads
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.metrics import auc_normalised
 from soc_rllib.experiments.planning import plan
-from soc_rllib.experiments.report import COMPLETE, PARAMS_FILE, RESULT_FILE, SPEC_FILE, build_report, load_experiment
+from soc_rllib.experiments.report import PARAMS_FILE, RESULT_FILE, SPEC_FILE, build_report, load_experiment
 from soc_rllib.experiments.spec import ExperimentSpec, SpecError, load_spec
 from soc_rllib.experiments.storage import display, exists, is_uri, join, read_text, resolve, safe_label, write_text
 from soc_rllib.experiments.trial_config import build_algorithm_config
@@ -188,8 +188,7 @@ def _carried_runs(spec: ExperimentSpec, earlier: Path, resume: bool) -> list:
             f"{spec.source}: carry_from {earlier} planned other trials (first difference: {difference}); "
             "only the trials of the same plan carry over"
         )
-    earlier_run = load_experiment(earlier)
-    return [run for run in earlier_run.runs if run.status(earlier_run.budget_env_steps) == COMPLETE]
+    return load_experiment(earlier).complete_runs()
 
 
 def _start_experiment_dir(spec: ExperimentSpec, experiment_dir: str, carried: list) -> None:

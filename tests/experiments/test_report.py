@@ -131,6 +131,14 @@ def test_load_experiment_counts_runs_duplicates_and_malformed_lines(experiment: 
     assert loaded.budget_env_steps == BUDGET and loaded.auc_versus == "num_goals"
 
 
+def test_complete_runs_leave_out_partial_and_empty_ones(experiment: Path):
+    complete = load_experiment(experiment).complete_runs()
+    # SOC B seed 2 stopped at 1,000 of 2,000 env steps and OC B seed 1 never reported.
+    assert sorted(run.directory.name for run in complete) == sorted(
+        [*(f"soc_a_{s}" for s in range(3)), *(f"oc_a_{s}" for s in range(3)), "soc_b_0", "soc_b_1", "oc_b_0"]
+    )
+
+
 def test_build_report_values(experiment: Path):
     report = build_report(experiment)
     soc_v = report.row(ENV_A, "SOC", "V")

@@ -118,6 +118,10 @@ class Experiment:
     location: str | None = None
     """Where the experiment lives when ``directory`` is a local copy of it (a URI, its query left out)."""
 
+    def complete_runs(self) -> list[TrialRun]:
+        """The runs that reached the budget: what a later run may keep instead of running again."""
+        return [run for run in self.runs if run.status(self.budget_env_steps) == COMPLETE]
+
     def where(self, path: Path) -> str:
         """``path`` (below ``directory``) as the user reaches it: in ``location`` when there is one."""
         return storage.join(self.location, path.relative_to(self.directory).as_posix()) if self.location else str(path)
