@@ -131,6 +131,19 @@ def test_load_experiment_counts_runs_duplicates_and_malformed_lines(experiment: 
     assert loaded.budget_env_steps == BUDGET and loaded.auc_versus == "num_goals"
 
 
+def test_a_run_stopped_at_the_target_is_complete_where_the_file_stops_there(experiment: Path):
+    spec_path = experiment / "experiment_spec.json"
+    spec = json.loads(spec_path.read_text())
+    # SOC B seed 2 stopped at 1,000 env steps with return 0.3; OC B seed 0 ran on to the budget at 0.4.
+    spec["eval_stop_at_return"] = 0.3
+    spec_path.write_text(json.dumps(spec))
+    names = {run.directory.name for run in load_experiment(experiment).complete_runs()}
+    assert "soc_b_2" in names and "oc_b_0" in names and "oc_b_1" not in names
+    spec["eval_stop_at_return"] = 0.35
+    spec_path.write_text(json.dumps(spec))
+    assert "soc_b_2" not in {run.directory.name for run in load_experiment(experiment).complete_runs()}
+
+
 def test_complete_runs_leave_out_partial_and_empty_ones(experiment: Path):
     complete = load_experiment(experiment).complete_runs()
     # SOC B seed 2 stopped at 1,000 of 2,000 env steps and OC B seed 1 never reported.

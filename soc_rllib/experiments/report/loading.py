@@ -115,12 +115,23 @@ class Experiment:
     duplicate_dirs: list[Path] = field(default_factory=list)
     unplanned_runs: int = 0
     eval_explore: bool | None = None
+    eval_stop_at_return: float | None = None
     location: str | None = None
     """Where the experiment lives when ``directory`` is a local copy of it (a URI, its query left out)."""
 
     def complete_runs(self) -> list[TrialRun]:
-        """The runs that reached the budget: what a later run may keep instead of running again."""
-        return [run for run in self.runs if run.status(self.budget_env_steps) == COMPLETE]
+        """The runs that are done: what a later run may keep instead of running again.
+
+        A run is done at its budget, or (``evaluation.stop_at_return``) at its first evaluation at the target,
+        where the trial ended on purpose.
+        """
+        target = self.eval_stop_at_return
+        return [
+            run
+            for run in self.runs
+            if run.status(self.budget_env_steps) == COMPLETE
+            or (target is not None and run.eval_return.size and float(np.nanmax(run.eval_return)) >= target)
+        ]
 
     def where(self, path: Path) -> str:
         """``path`` (below ``directory``) as the user reaches it: in ``location`` when there is one."""
@@ -253,6 +264,7 @@ def load_experiment(experiment_dir: str | Path) -> Experiment:
         auc_versus=spec.get("auc_versus") or None,
         planned=planned,
         eval_explore=spec.get("eval_explore"),
+        eval_stop_at_return=spec.get("eval_stop_at_return"),
         runs=runs,
         missing=[trial for trial in planned if str(trial.get("trial_key")) not in run_keys],
         malformed_lines=found.malformed_lines,
