@@ -9,9 +9,10 @@ largest share of its steps. An option *owns* a sub-task when it takes more than 
 steps; a run *divides* the task when at least two different options each own a sub-task.
 
     python benchmarks/option_subtasks.py results/study_options_screen --env MiniGrid-DoorKey-5x5-v0 \\
-        --analyses-to benchmarks/results/options_study/analyses --out benchmarks/results/options_study/subtasks.md
+        --out subtasks.md --json subtasks.json
 
-Each analysis (JSON and figures) is kept under ``--analyses-to/EXPERIMENT/TRIAL_DIR``.
+Each analysis (JSON and figures) is kept under ``--analyses-to/EXPERIMENT/TRIAL_DIR`` (default: an
+``option_analysis`` folder in the trial's directory); ``--json`` writes the numbers of every run to one file.
 """
 
 from __future__ import annotations
@@ -56,7 +57,10 @@ def divides(owned: list[tuple[str, int | None, float]]) -> bool:
     return len({option for _, option, _ in owned if option is not None}) >= 2
 
 
-def analyse_experiment(experiment_dir: Path, env: str, episodes: int, analyses_to: Path | None) -> str:
+def analyse_experiment(
+    experiment_dir: Path, env: str, episodes: int, analyses_to: Path | None, records: list[dict]
+) -> str:
+    """The experiment's table; appends one record per analysed run to ``records``."""
     from soc_rllib.analysis.option_analysis import analyze
 
     experiment = load_experiment(experiment_dir)
@@ -99,7 +103,24 @@ def analyse_experiment(experiment_dir: Path, env: str, episodes: int, analyses_t
                 f"| {run.last(keys.TERMINATION_RATE):.3f} / {stats['termination_rate']:.3f} "
                 f"| {' | '.join(cells)} | {'yes' if divided[-1] else 'no'} |"
             )
-            (out / "row.json").write_text(json.dumps({"row": group.algorithm, "seed": run.seed, "owners": owned}))
+            records.append(
+                {
+                    "experiment": experiment.name,
+                    "row": group.algorithm,
+                    "seed": run.seed,
+                    "final_v": run_metric(run, METRIC_V, group.budget_env_steps),
+                    "train": {
+                        "mean_duration_steps": run.last(keys.MEAN_OPTION_DURATION),
+                        "termination_rate": run.last(keys.TERMINATION_RATE),
+                    },
+                    "analysis": {
+                        key: stats[key] for key in ("mean_duration_steps", "termination_rate", "usage", "subtasks")
+                    },
+                    "owners": [{"subtask": name, "option": option, "share": share} for name, option, share in owned],
+                    "divides": divided[-1],
+                    "checkpoint": result["checkpoint"],
+                }
+            )
         if not divided:
             continue
         summary.append(
@@ -116,11 +137,16 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--analyses-to", type=Path, help="keep each run's analysis under this directory")
     parser.add_argument("--out", type=Path, help="write the tables to this Markdown file (default: print)")
+    parser.add_argument("--json", type=Path, help="write every run's numbers to this JSON file")
     args = parser.parse_args()
-    text = "\n\n".join(analyse_experiment(d, args.env, args.episodes, args.analyses_to) for d in args.experiments)
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text + "\n")
+    records: list[dict] = []
+    text = "\n\n".join(
+        analyse_experiment(d, args.env, args.episodes, args.analyses_to, records) for d in args.experiments
+    )
+    for path, content in ((args.out, text + "\n"), (args.json, json.dumps(records, indent=1) + "\n")):
+        if path:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(content)
     print(text)
 
 
