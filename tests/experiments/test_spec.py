@@ -224,6 +224,7 @@ EXPECTED_TRIALS = {
     "fault_injection.yaml": 2 * 1 * 3,
     "cartpole.yaml": 3 * 1 * 3,
     "study_options_screen.yaml": 6 * 1 * 3,
+    "study_options_doorkey.yaml": 2 * 1 * 5,
 }
 
 
