@@ -91,6 +91,7 @@ def analyse_experiment(
             result = analyze(last_checkpoint(run.directory), env, episodes, out, explore=True)
             stats = result["statistics"]
             owned = owners(stats["subtasks"])
+            final_v = run_metric(run, METRIC_V, group.budget_env_steps)
             divided.append(divides(owned))
             durations.append(stats["mean_duration_steps"])
             cells = [
@@ -98,7 +99,7 @@ def analyse_experiment(
                 for _, option, share in owned
             ]
             lines.append(
-                f"| {group.algorithm} | {run.seed} | {run_metric(run, METRIC_V, group.budget_env_steps):.2f} "
+                f"| {group.algorithm} | {run.seed} | {final_v:.2f} "
                 f"| {run.last(keys.MEAN_OPTION_DURATION):.2f} / {stats['mean_duration_steps']:.2f} "
                 f"| {run.last(keys.TERMINATION_RATE):.3f} / {stats['termination_rate']:.3f} "
                 f"| {' | '.join(cells)} | {'yes' if divided[-1] else 'no'} |"
@@ -108,7 +109,7 @@ def analyse_experiment(
                     "experiment": experiment.name,
                     "row": group.algorithm,
                     "seed": run.seed,
-                    "final_v": run_metric(run, METRIC_V, group.budget_env_steps),
+                    "final_v": final_v,
                     "train": {
                         "mean_duration_steps": run.last(keys.MEAN_OPTION_DURATION),
                         "termination_rate": run.last(keys.TERMINATION_RATE),
