@@ -346,6 +346,27 @@ def test_a_learned_margin_moves_towards_the_target_duration(ray_session, duratio
         algo.stop()
 
 
+def test_option_diversity_trains_its_discriminator_and_checkpoints_it(ray_session, tmp_path):
+    algo = fast_config(option_diversity=0.01, discriminator_lr=1e-2).build_algo()
+    try:
+        initial = algo.get_module().discriminator.weight.detach().clone()
+        for _ in range(2):
+            result = algo.train()
+        learner = result["learners"][DEFAULT_MODULE_ID]
+        assert np.isfinite(learner["discriminator_loss"]) and np.isfinite(learner["option_state_information"])
+        assert learner["discriminator_learning_rate"] == pytest.approx(1e-2)
+        trained = algo.get_module().discriminator.weight.detach()
+        assert not torch.equal(trained, initial)
+        restored = SOC.from_checkpoint(algo.save_to_path(tmp_path / "soc"))
+        try:
+            assert torch.equal(restored.get_module().discriminator.weight, trained)
+            assert restored.get_module().option_diversity == pytest.approx(0.01)
+        finally:
+            restored.stop()
+    finally:
+        algo.stop()
+
+
 def test_remote_env_runner_samples_while_the_learner_trains(ray_session):
     algo = fast_config().env_runners(num_env_runners=1, num_envs_per_env_runner=2).build_algo()
     try:

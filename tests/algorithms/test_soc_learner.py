@@ -10,7 +10,19 @@ from ray.rllib.core.columns import Columns
 from test_soc_module import MINIGRID, batched_initial_state, build_module
 
 from soc_rllib import OCConfig, SOCConfig
-from soc_rllib.algorithms.soc.columns import ALPHA_LOSS, LOSS_MASK, OPTIONS, POLICY_LOSS, SEQUENCE_LENGTHS
+from soc_rllib.algorithms.soc import losses
+from soc_rllib.algorithms.soc.columns import (
+    ALPHA_LOSS,
+    DISCRIMINATOR_LOSS,
+    INTER_Q_LOSS,
+    INTRA_Q_LOSS,
+    LOSS_MASK,
+    OPTION_STATE_INFORMATION,
+    OPTIONS,
+    POLICY_LOSS,
+    SEQUENCE_LENGTHS,
+    TERMINATION_LOSS,
+)
 from soc_rllib.algorithms.soc.soc_learner import configured_state_value, soc_loss_terms
 from soc_rllib.envs import make_env
 
@@ -167,3 +179,40 @@ def test_td_lambda_zero_is_the_thesis_target_and_lambda_carries_later_rewards_ba
     # The last step bootstraps from U alone either way; earlier steps see the reward only with lambda > 0.
     torch.testing.assert_close(lam[:, -1], one_step[:, -1])
     assert (lam[:, :-1] - one_step[:, :-1]).min() > 0.9 ** (T - 1) * 0.9 ** (T - 1) * 0.5
+
+
+@pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])
+def test_option_diversity_adds_its_bonus_to_the_rewards_and_trains_only_the_discriminator(config_cls):
+    plain = config_cls().environment(MINIGRID).training(td_lambda=0.0)  # one-step targets: compared by hand
+    diverse = plain.copy().training(option_diversity=0.1)
+    module = build_module(config_cls, MINIGRID, option_diversity=0.1)
+    module.make_target_networks()
+    twin = build_module(config_cls, MINIGRID)  # the same networks, no discriminator
+    twin.load_state_dict(module.state_dict(), strict=False)
+    twin.make_target_networks()
+    assert module.learns_diversity and not twin.learns_diversity
+    batch = random_batch(module)
+    terms = terms_of(module, diverse, batch)
+    without = terms_of(twin, plain, batch)
+    assert DISCRIMINATOR_LOSS not in without
+
+    # One-step target: the bonus enters as reward, so the targets differ by it exactly.
+    logits = module.discriminator(module.forward_train(batch)["critic_hidden"][0, :, :-1])
+    bonus = losses.diversity_bonus(logits, batch[OPTIONS], 0.1, batch[LOSS_MASK])
+    torch.testing.assert_close(terms["intra_target"] - without["intra_target"], bonus, rtol=1e-5, atol=1e-6)
+    assert terms[OPTION_STATE_INFORMATION].item() == pytest.approx(float(bonus.mean() / 0.1), rel=1e-5)
+
+    module.zero_grad()
+    terms[DISCRIMINATOR_LOSS].backward(retain_graph=True)
+    assert module.discriminator.weight.grad.abs().sum() > 0
+    assert all(p.grad is None or not p.grad.any() for p in module.critics.parameters()), "features are detached"
+    module.zero_grad()
+    sum(terms[name] for name in (INTER_Q_LOSS, INTRA_Q_LOSS, POLICY_LOSS, TERMINATION_LOSS)).backward()
+    assert module.discriminator.weight.grad is None or not module.discriminator.weight.grad.any()
+
+
+def test_option_diversity_needs_two_options_and_a_non_negative_scale():
+    with pytest.raises(ValueError, match="option_diversity must be >= 0"):
+        SOCConfig().environment(MINIGRID).training(option_diversity=-0.1).validate()
+    with pytest.raises(ValueError, match="needs num_options >= 2"):
+        SOCConfig().environment(MINIGRID).training(option_diversity=0.1, num_options=1).validate()

@@ -454,3 +454,40 @@ def test_termination_loss_normalized_puts_the_margin_in_units_of_the_advantage_s
     assert scaled.item() == pytest.approx(loss.item(), rel=1e-3)
     raw = L.termination_loss(beta, q, v, terminated, margin=0.0)
     assert L.termination_loss(beta, 10 * q, 10 * v, terminated, margin=0.0).item() == pytest.approx(10 * raw.item())
+
+
+# --------------------------------------------------------------------------- #
+# Option diversity
+# --------------------------------------------------------------------------- #
+
+
+def test_option_discriminator_loss_by_hand_over_valid_steps():
+    logits = T([[0.0, 0.0], [math.log(3.0), 0.0], [5.0, -5.0]], requires_grad=True)
+    options = torch.tensor([1, 0, 1])
+    # -log q: ln 2, -ln(3/4); the third step is padding
+    loss = L.option_discriminator_loss(logits, options, mask=T([True, True, False]))
+    assert close(loss, (math.log(2.0) - math.log(0.75)) / 2.0)
+    loss.backward()
+    assert close(logits.grad[2], [0.0, 0.0])  # padding sends no gradient
+
+
+def test_diversity_bonus_by_hand_pays_options_the_state_tells_apart():
+    # Three valid steps, options [0, 0, 1]: p = [2/3, 1/3]; the fourth step (option 1) is padding.
+    logits = T([[math.log(3.0), 0.0], [0.0, 0.0], [0.0, math.log(9.0)], [0.0, 0.0]], requires_grad=True)
+    options = torch.tensor([0, 0, 1, 1])
+    bonus = L.diversity_bonus(logits, options, scale=0.5, mask=T([True, True, True, False]))
+    # q(omega_t | s_t) = [3/4, 1/2, 9/10, 1/2]; bonus = 0.5 (log q - log p)
+    expected = [0.5 * math.log(0.75 / (2 / 3)), 0.5 * math.log(0.5 / (2 / 3)), 0.5 * math.log(0.9 / (1 / 3))]
+    assert close(bonus[:3], expected)
+    assert not bonus.requires_grad  # a reward, not a loss
+
+
+@pytest.mark.parametrize("case", ["one option everywhere", "options alike everywhere"])
+def test_diversity_bonus_is_zero_where_the_options_do_not_divide_the_states(case):
+    if case == "one option everywhere":
+        logits, options = T([[9.0, -9.0, -9.0]] * 4), torch.zeros(4, dtype=torch.long)
+        atol = 1e-3  # q is 1 - 2e-8, p is 1
+    else:
+        logits, options = torch.zeros(4, 2), torch.tensor([0, 1, 0, 1])
+        atol = 1e-6  # q = p = 1/2
+    assert close(L.diversity_bonus(logits, options, scale=1.0), [0.0] * 4, atol=atol)

@@ -146,6 +146,7 @@ def learner_names_logged(config, iterations: int = 3) -> tuple[set[str], set[str
         pytest.param(fast_config, id="SOC"),
         pytest.param(lambda: fast_config(target_entropy="auto"), id="SOC-learned-alpha"),
         pytest.param(lambda: fast_config(target_option_duration=5.0), id="SOC-learned-margin"),
+        pytest.param(lambda: fast_config(option_diversity=0.01), id="SOC-option-diversity"),
         pytest.param(lambda: fast_config(OCConfig), id="OC"),
         pytest.param(lambda: fast_config(SACRecurrentConfig), id="SAC"),
         pytest.param(

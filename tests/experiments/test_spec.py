@@ -225,6 +225,7 @@ EXPECTED_TRIALS = {
     "cartpole.yaml": 3 * 1 * 3,
     "study_options_screen.yaml": 6 * 1 * 3,
     "study_options_doorkey.yaml": 2 * 1 * 5,
+    "study_options_division.yaml": 4 * 1 * 3,
 }
 
 

@@ -38,6 +38,7 @@ from soc_rllib.algorithms.tensor_ops import check_same_shape, masked_mean
 
 __all__ = [
     "alpha_loss",
+    "diversity_bonus",
     "inter_q_loss",
     "inter_q_target_continuous",
     "inter_q_target_discrete",
@@ -47,6 +48,7 @@ __all__ = [
     "intra_q_target",
     "lambda_returns",
     "margin_loss",
+    "option_discriminator_loss",
     "state_values",
     "termination_loss",
 ]
@@ -471,3 +473,62 @@ def margin_loss(
     check_same_shape("terminated", terminated, "beta_next", beta_next)
     per_step = -margin * (beta_next.detach() - target_rate) * _not_terminated(terminated, beta_next)
     return masked_mean(per_step, mask)
+
+
+# --------------------------------------------------------------------------- #
+# Option diversity: a bonus for options that the state tells apart (not in the thesis)
+# --------------------------------------------------------------------------- #
+
+
+def option_discriminator_loss(logits: Tensor, options: Tensor, mask: Tensor | None = None) -> Tensor:
+    """Cross-entropy of a discriminator q(omega | s) that names the option in use from the state.
+
+    ``J = E[ -log q(omega_t | s_t) ]``: fitted by maximum likelihood on the
+    replayed (state, option) pairs, so that ``q`` estimates which option the
+    agent uses where.
+
+    Args:
+        logits: the discriminator's logits, ``[*B, n_options]``.
+        options: omega_t, long ``[*B]``.
+        mask: valid steps, bool ``[*B]``.
+
+    Returns:
+        Scalar loss.
+    """
+    log_q = torch.log_softmax(logits, dim=-1)
+    per_step = -log_q.gather(-1, options.long().unsqueeze(-1)).squeeze(-1)
+    return masked_mean(per_step, mask)
+
+
+def diversity_bonus(
+    logits: Tensor, options: Tensor, scale: float, mask: Tensor | None = None, min_share: float = 1e-3
+) -> Tensor:
+    """A reward for using an option where the state names it: ``scale (log q(omega|s) - log p(omega))``.
+
+    The mean of ``log q(omega|s) - log p(omega)`` over the data estimates the
+    mutual information I(omega; s) between the option in use and the state
+    (q the discriminator, p the options' share of the valid steps). It is 0
+    where one option does everything (q = p = 1) or where options are used
+    alike everywhere (q = p), and positive for an option used where the state
+    tells it apart from the others: options are paid for dividing the state
+    space between them.
+
+    Args:
+        logits: the discriminator's logits, ``[*B, n_options]``.
+        options: omega_t, long ``[*B]``.
+        scale: lambda, the bonus per nat.
+        mask: valid steps, bool ``[*B]``; p counts these only.
+        min_share: floor of p, so that an option seen once is not paid without bound.
+
+    Returns:
+        ``[*B]``, detached: a reward, not a loss.
+    """
+    options = options.long()
+    with torch.no_grad():
+        log_q = torch.log_softmax(logits, dim=-1).gather(-1, options.unsqueeze(-1)).squeeze(-1)
+        weights = torch.ones_like(log_q) if mask is None else mask.to(log_q.dtype)
+        counts = torch.zeros(logits.shape[-1], dtype=log_q.dtype, device=log_q.device)
+        counts.index_add_(0, options.reshape(-1), weights.reshape(-1))
+        share = (counts / weights.sum().clamp(min=1.0)).clamp(min=min_share)
+        bonus = scale * (log_q - share.log()[options])
+    return bonus.detach()

@@ -54,8 +54,10 @@ from soc_rllib.algorithms.presets import library_default, preset
 from soc_rllib.algorithms.reported_series import ReportedSeries
 from soc_rllib.algorithms.soc.columns import (
     ALPHA_LOSS,
+    DISCRIMINATOR_LOSS,
     MARGIN_LOSS,
     NUM_TRANSITIONS_TRAINED_LIFETIME,
+    OPTION_STATE_INFORMATION,
     OPTION_STATS,
     REPLAY_RATIO,
     SEQUENCE_LENGTHS,
@@ -99,6 +101,7 @@ MODULE_SETTINGS = (
     "termination_margin",
     "target_option_duration",
     "termination_bias_init",
+    "option_diversity",
 )
 """The training settings the RLModule builds or acts from, passed to it through ``model_config``."""
 OPTION_VALUES = ("max", "policy")
@@ -166,6 +169,7 @@ class SOCConfig(AlgorithmConfig):
         self.termination_lr = None
         self.alpha_lr = None
         self.margin_lr = None
+        self.discriminator_lr = None
         self.adam_epsilon = NETWORK_DEFAULTS["adam_epsilon"]
         self.alpha = 1e-3
         # A fixed alpha (thesis). A learned one ("auto") rose without bound on DoorKey-6x6 once the policy
@@ -184,6 +188,7 @@ class SOCConfig(AlgorithmConfig):
         self.option_selection = "epsilon_greedy"
         self.option_epsilon = 0.1
         self.option_temperature = 1.0
+        self.option_diversity = 0.0
         # Replay.
         self.replay_ratio = 32.0
         self.sequence_length = 20
@@ -235,6 +240,7 @@ class SOCConfig(AlgorithmConfig):
         termination_lr: float | None = NotProvided,
         alpha_lr: float | None = NotProvided,
         margin_lr: float | None = NotProvided,
+        discriminator_lr: float | None = NotProvided,
         adam_epsilon: float = NotProvided,
         alpha: float = NotProvided,
         target_entropy: float | str | None = NotProvided,
@@ -248,6 +254,7 @@ class SOCConfig(AlgorithmConfig):
         option_selection: str = NotProvided,
         option_epsilon: float = NotProvided,
         option_temperature: float = NotProvided,
+        option_diversity: float = NotProvided,
         replay_ratio: float = NotProvided,
         sequence_length: int = NotProvided,
         burn_in_length: int = NotProvided,
@@ -275,8 +282,8 @@ class SOCConfig(AlgorithmConfig):
             sharing: ablations of thesis Fig. 5-9, any of "JointP" (one W^P row for
                 all options), "SepV" (a W^V per option), "SepComm" (communication
                 weights per option).
-            actor_lr, critic_lr, termination_lr, alpha_lr, margin_lr: per-component
-                learning rates; None takes ``lr``.
+            actor_lr, critic_lr, termination_lr, alpha_lr, margin_lr, discriminator_lr:
+                per-component learning rates; None takes ``lr``.
             adam_epsilon: epsilon of every component's Adam optimiser.
             alpha: entropy temperature of the intra-option policies (the initial
                 value when it is learned).
@@ -305,6 +312,11 @@ class SOCConfig(AlgorithmConfig):
             option_selection: "epsilon_greedy" (thesis) or "boltzmann".
             option_epsilon: epsilon of the epsilon-greedy policy over options.
             option_temperature: temperature of the Boltzmann policy over options.
+            option_diversity: lambda >= 0 of a reward for options that divide the state
+                space (not in the thesis): a discriminator q(omega | s) learns which option
+                is in use where, and each step's reward gains
+                ``lambda (log q(omega_t | s_t) - log p(omega_t))``, p the options' share of
+                the batch; its mean estimates I(omega; s). 0 (default) turns it off.
             replay_ratio: trained transitions per sampled env step.
             sequence_length: steps per replayed sequence.
             burn_in_length: steps that only warm up the recurrent state of a
@@ -343,7 +355,7 @@ class SOCConfig(AlgorithmConfig):
         return self
 
     def component_lr(self, component: str) -> float:
-        """Learning rate of ``component`` ("actor", "critic", "termination", "alpha" or "margin")."""
+        """Learning rate of ``component`` ("actor", "critic", "termination", "alpha", "margin" or "discriminator")."""
         specific = getattr(self, f"{component}_lr")
         return self.lr if specific is None else specific
 
@@ -375,7 +387,7 @@ class SOCConfig(AlgorithmConfig):
             fail(self, f"option_value must be one of {', '.join(OPTION_VALUES)}, got {self.option_value!r}")
         check_discount_and_clipping(self)
         check_learning_rate(self, "lr")
-        for component in ("actor", "critic", "termination", "alpha", "margin"):
+        for component in ("actor", "critic", "termination", "alpha", "margin", "discriminator"):
             check_learning_rate(self, f"{component}_lr", none="take lr")
         check_number(self, "option_epsilon", low=0, high=1)
         check_number(self, "option_temperature", low=0, low_open=True)
@@ -387,6 +399,11 @@ class SOCConfig(AlgorithmConfig):
         check_number(self, "termination_margin")
         check_number(self, "target_option_duration", low=1, none="keep termination_margin fixed")
         check_number(self, "termination_bias_init", none="keep PyTorch's initialisation")
+        check_number(self, "option_diversity", low=0)
+        if self.option_diversity > 0 and self.num_options < 2:
+            fail(
+                self, f"option_diversity={self.option_diversity} pays options for differing and needs num_options >= 2"
+            )
         if self.target_entropy is not None:
             entropy = self.target_entropy
             if entropy != "auto" and not (isinstance(entropy, numbers.Real) and np.isfinite(entropy)):
@@ -448,6 +465,9 @@ class SOCConfig(AlgorithmConfig):
         if self.target_option_duration is not None:  # a learned margin: its loss and optimizer
             names.append(MARGIN_LOSS)
             optimizers.append(soc_learner.MARGIN_COMPONENT)
+        if self.option_diversity > 0:  # a discriminator: its loss, the information it measures, its optimizer
+            names += [DISCRIMINATOR_LOSS, OPTION_STATE_INFORMATION]
+            optimizers.append(soc_learner.DISCRIMINATOR_COMPONENT)
         return ReportedSeries(
             tuple(names), tuple(optimizers), option_metric_names(self.num_options), replay_buffer=True
         )

@@ -22,6 +22,7 @@ from soc_rllib.algorithms.soc.columns import (
     ALPHA_LOSS,
     BETA_NEXT,
     CRITIC_HIDDEN,
+    DISCRIMINATOR_LOSS,
     INTER_Q_LOSS,
     INTRA_Q_LOSS,
     LOSS_MASK,
@@ -30,6 +31,7 @@ from soc_rllib.algorithms.soc.columns import (
     MEAN_BETA,
     MEAN_INTER_Q,
     MEAN_INTRA_Q,
+    OPTION_STATE_INFORMATION,
     OPTIONS,
     POLICY_ENTROPY,
     POLICY_LOSS,
@@ -49,7 +51,8 @@ from soc_rllib.algorithms.validation import check_learner_device
 COMPONENTS = ("critic", "actor", "termination")
 ALPHA_COMPONENT = "alpha"
 MARGIN_COMPONENT = "margin"
-"""Optimizer names: one per component; ``alpha`` and ``margin`` only when they are learned."""
+DISCRIMINATOR_COMPONENT = "discriminator"
+"""Optimizer names: one per component; ``alpha``, ``margin`` and ``discriminator`` only when they are learned."""
 LOGGED_METRICS = (
     INTER_Q_LOSS,
     INTRA_Q_LOSS,
@@ -143,12 +146,14 @@ def intra_option_target(
     q_psi_next_target: torch.Tensor,
     alpha: torch.Tensor,
     entropy: torch.Tensor,
+    rewards: torch.Tensor,
 ) -> torch.Tensor:
     """The intra-option critics' target: one step (eq. 3.15), or Peng's Q(lambda) with ``td_lambda > 0``.
 
+    ``rewards`` are the environment's, plus the diversity bonus where ``option_diversity`` pays one.
     Q(lambda) adds the soft value's entropy term ``alpha * entropy`` where it continues along the sequence.
     """
-    options, rewards, terminated = batch[OPTIONS], batch[Columns.REWARDS], batch[Columns.TERMINATEDS]
+    options, terminated = batch[OPTIONS], batch[Columns.TERMINATEDS]
     beta = beta_next.detach()
     q_next_current_option = gather_last(q_psi_next_target, options)
     v_next = configured_state_value(q_psi_next_target, config)
@@ -168,7 +173,8 @@ def soc_loss_terms(module, config, batch: dict[str, Any], fwd_out: dict[str, tor
     Targets come from the target critics alone (trunks and heads);
     the termination advantage from the online inter-option critics. With a
     learned temperature, ``alpha_loss`` is SAC's automatic-entropy loss per option;
-    with a target option duration, ``margin_loss`` the dual loss of each option's xi.
+    with a target option duration, ``margin_loss`` the dual loss of each option's xi; with
+    ``option_diversity``, the discriminator's loss and the bonus it adds to the critics' rewards.
     """
     mask, options = batch[LOSS_MASK], batch[OPTIONS]
     hidden, target_hidden = fwd_out[CRITIC_HIDDEN], fwd_out[TARGET_CRITIC_HIDDEN]  # [2, N, T+1, H]
@@ -188,7 +194,18 @@ def soc_loss_terms(module, config, batch: dict[str, Any], fwd_out: dict[str, tor
 
     policy_terms = discrete_policy_terms if module.discrete else continuous_policy_terms
     policy = policy_terms(module, batch, fwd_out, alpha)
-    intra_target = intra_option_target(config, batch, beta_next, q_psi_next_target, alpha, policy.entropy)
+    rewards = batch[Columns.REWARDS]
+    diversity = {}
+    if module.learns_diversity:
+        # q(omega | s_t) on the first trunk's features, detached: the discriminator shapes no critic.
+        logits = module.discriminator(hidden[0, :, :-1].detach())  # [N, T, O]
+        bonus = losses.diversity_bonus(logits, options, module.option_diversity, mask)
+        rewards = rewards + bonus
+        diversity = {
+            DISCRIMINATOR_LOSS: losses.option_discriminator_loss(logits, options, mask),
+            OPTION_STATE_INFORMATION: masked_mean(bonus, mask) / module.option_diversity,
+        }
+    intra_target = intra_option_target(config, batch, beta_next, q_psi_next_target, alpha, policy.entropy, rewards)
     terms = {
         INTER_Q_LOSS: losses.inter_q_loss(tuple(q_psi_taken), policy.inter_target, mask),
         INTRA_Q_LOSS: losses.intra_q_loss(tuple(policy.q_phi_taken), intra_target, mask),
@@ -210,6 +227,7 @@ def soc_loss_terms(module, config, batch: dict[str, Any], fwd_out: dict[str, tor
         "beta_next": beta_next,
         "alpha_per_option": alpha_per_option.detach(),
         "margin_per_option": margin_per_option.detach(),
+        **diversity,
     }
     if module.learns_alpha:
         log_alpha = module.temperature.log_alpha[options.long()]
@@ -245,6 +263,8 @@ class SOCTorchLearner(TorchLearner):
             networks[ALPHA_COMPONENT] = module.temperature
         if module.learns_margin:
             networks[MARGIN_COMPONENT] = module.margins
+        if module.learns_diversity:
+            networks[DISCRIMINATOR_COMPONENT] = module.discriminator
         for component, network in networks.items():
             params = self.get_parameters(network)
             self.register_optimizer(
@@ -273,6 +293,8 @@ class SOCTorchLearner(TorchLearner):
                 TERMINATION_MARGIN: terms["margin_per_option"].mean(),
             }
         )
+        if OPTION_STATE_INFORMATION in terms:
+            metrics[OPTION_STATE_INFORMATION] = terms[OPTION_STATE_INFORMATION]
         self.metrics.log_dict(metrics, key=module_id, window=1)
         return sum(terms[name] for name in LOSS_NAMES if name in terms)
 

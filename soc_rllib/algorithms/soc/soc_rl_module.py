@@ -125,6 +125,10 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
         self.target_option_duration = cfg.get("target_option_duration")
         if self.learns_margin:
             self.margins = TerminationMargins(self.num_options, cfg["termination_margin"])
+        self.option_diversity = float(cfg.get("option_diversity") or 0.0)
+        if self.learns_diversity:
+            # q(omega | s) on the first critic trunk's features (detached by the Learner): which option is in use here.
+            self.discriminator = torch.nn.Linear(cfg["critic_hidden_size"], self.num_options)
 
     @property
     def learns_alpha(self) -> bool:
@@ -133,6 +137,10 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
     @property
     def learns_margin(self) -> bool:
         return self.target_option_duration is not None
+
+    @property
+    def learns_diversity(self) -> bool:
+        return self.option_diversity > 0.0
 
     def margin(self, fixed: float) -> torch.Tensor:
         """The termination margin xi of each option ``[O]``: learned, or ``fixed`` for all."""
