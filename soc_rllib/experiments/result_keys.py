@@ -14,7 +14,10 @@ previous report:
   iteration to their mean; the iterations' means are averaged weighted by the
   env steps each iteration trained, so the value is the mean over the updates
   of the interval (exact when the updates train equal batches);
-* ``options/*`` and ``timers/*``: weighted by the env steps each iteration sampled;
+* ``options/*`` and ``timers/*``: weighted by the env steps each iteration sampled, but for
+  the mean option durations (steps per call), weighted by each iteration's calls, so that the
+  interval's value is its steps over its calls (a step-weighted mean of the iterations' ratios
+  let one iteration with an option that never ended outweigh many short calls);
 * ``throughput/env_steps_per_s``: the env steps sampled in the interval over the
   seconds spent in ``algo.train()`` (evaluation and checkpoints excluded, as in
   ``benchmarks/throughput.py``).
@@ -60,6 +63,7 @@ from soc_rllib.algorithms.soc.columns import (
     OPTION_STATS,
     OPTION_TERMINATION_RATE,
 )
+from soc_rllib.algorithms.soc.option_counts import duration_steps_share
 
 # Counters and evaluation (the last value at the report).
 ENV_STEPS = "env_steps"
@@ -191,7 +195,12 @@ class IntervalMetrics:
             self._add(LEARNER_PREFIX + name, module.get(name), trained)
         options = result.get(OPTION_STATS, {})
         for name in self._options:
-            self._add(OPTIONS_PREFIX + name, options.get(name), sampled)
+            value, share = options.get(name), duration_steps_share(name)
+            if share is None:
+                self._add(OPTIONS_PREFIX + name, value, sampled)
+            elif isinstance(value, numbers.Real) and value > 0:  # steps per call: weighted by the calls
+                steps = sampled * float(options.get(share, 0.0)) if share else sampled
+                self._add(OPTIONS_PREFIX + name, value, steps / value)
         timers = result.get(TIMERS, {})
         for key, timer in TIMERS_REPORTED.items():
             self._add(key, timers.get(timer), sampled)

@@ -94,7 +94,8 @@ def test_soc_family_reports_its_own_trained_counter_options_and_mechanisms():
 
     assert values[keys.LEARNER_PREFIX + "mean_beta"] == pytest.approx((50 * 0.2 + 150 * 0.6) / 200)
     assert values[keys.LEARNER_PREFIX + mechanism] == pytest.approx(50 / 200)  # active in a quarter of the updates
-    assert values[keys.MEAN_OPTION_DURATION] == pytest.approx((100 * 4.0 + 300 * 1.0) / 400)
+    # Steps over calls: 100 steps in 25 calls, then 300 in 300 (not the step-weighted mean of 4 and 1, 1.75).
+    assert values[keys.MEAN_OPTION_DURATION] == pytest.approx(400 / (25 + 300))
     assert values[keys.TERMINATION_RATE] == pytest.approx((100 * 0.25 + 300 * 1.0) / 400)
     # SOC's counter (padding included) is the one its replay_ratio setting targets, not RLlib's 200.
     assert values[keys.ENV_STEPS_TRAINED] == 640 and values[keys.REPLAY_RATIO] == pytest.approx(640 / 400)
@@ -110,6 +111,29 @@ def test_soc_family_reports_its_own_trained_counter_options_and_mechanisms():
         keys.PID,
     }
     assert set(values) | set_by_the_runner == set(keys.trial_keys(config))
+
+
+def test_per_option_durations_are_each_options_steps_over_its_calls():
+    interval = keys.IntervalMetrics(fast_config(num_options=2))
+    # Option 0: 60 steps in 3 calls, then 90 in 1; option 1: 40 steps in 20 calls, then 10 in 5.
+    first = {
+        "usage_option_0": 0.6,
+        "mean_duration_option_0": 20.0,
+        "usage_option_1": 0.4,
+        "mean_duration_option_1": 2.0,
+    }
+    second = {
+        "usage_option_0": 0.9,
+        "mean_duration_option_0": 90.0,
+        "usage_option_1": 0.1,
+        "mean_duration_option_1": 2.0,
+    }
+    for options in (first, second):
+        interval.add(iteration(100, 100, extra={OPTION_STATS: options}), train_s=1.0)
+    values = interval.values()
+    assert values[keys.OPTIONS_PREFIX + "mean_duration_option_0"] == pytest.approx(150 / 4)  # not (20 + 90) / 2
+    assert values[keys.OPTIONS_PREFIX + "mean_duration_option_1"] == pytest.approx(50 / 25)
+    assert values[keys.OPTIONS_PREFIX + "usage_option_0"] == pytest.approx(0.75)
 
 
 def test_trial_keys_list_each_algorithms_own_learner_metrics():

@@ -16,13 +16,31 @@ import numpy as np
 
 from soc_rllib.algorithms.soc.columns import OPTION_MEAN_DURATION, OPTION_TERMINATION_RATE
 
+USAGE_OPTION = "usage_option_{}"
+DURATION_OPTION = "mean_duration_option_{}"
+
 
 def option_metric_names(num_options: int) -> tuple[str, ...]:
     """The keys of :meth:`OptionCounts.metrics`, in the order they are logged."""
     per_option = [
-        name for option in range(num_options) for name in (f"usage_option_{option}", f"mean_duration_option_{option}")
+        name for option in range(num_options) for name in (USAGE_OPTION.format(option), DURATION_OPTION.format(option))
     ]
     return (*per_option, OPTION_MEAN_DURATION, OPTION_TERMINATION_RATE)
+
+
+def duration_steps_share(name: str) -> str | None:
+    """For a steps-per-call metric, the usage metric of the steps it divides ("" for all steps); else None.
+
+    Steps per call over several tallies is their steps over their calls, not the mean of their ratios:
+    a reducer recovers each tally's calls as its steps over its duration (a call that goes on from an
+    earlier tally counts there, one call, where its steps are all the option's steps).
+    """
+    if name == OPTION_MEAN_DURATION:
+        return ""
+    prefix = DURATION_OPTION.format("")
+    if name.startswith(prefix):
+        return USAGE_OPTION.format(name[len(prefix) :])
+    return None
 
 
 @dataclass(frozen=True)
