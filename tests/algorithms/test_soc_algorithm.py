@@ -57,6 +57,8 @@ from soc_rllib.algorithms.soc.sequence_replay import SequenceEpisodeReplayBuffer
         ({"comm_num_heads": True}, "comm_num_heads must be an integer >= 1, got True"),
         ({"comm_key_size": -16}, "comm_key_size must be an integer >= 1, got -16"),
         ({"adam_epsilon": 0.0}, "adam_epsilon must be > 0, got 0.0"),
+        ({"reset_interval_env_steps": 0}, r"reset_interval_env_steps must be an integer >= 1 \(env steps, or None"),
+        ({"option_diversity": -0.1}, "option_diversity must be >= 0"),
     ],
 )
 def test_validate_rejects_impossible_settings(training, message):
@@ -361,6 +363,48 @@ def test_option_diversity_trains_its_discriminator_and_checkpoints_it(ray_sessio
         try:
             assert torch.equal(restored.get_module().discriminator.weight, trained)
             assert restored.get_module().option_diversity == pytest.approx(0.01)
+        finally:
+            restored.stop()
+    finally:
+        algo.stop()
+
+
+def test_a_network_reset_restarts_every_network_and_its_optimiser_and_keeps_the_rest(ray_session):
+    algo = fast_config(target_option_duration=4.0, num_steps_sampled_before_learning_starts=0).build_algo()
+    try:
+        algo.train()
+        learner = algo.learner_group._learner
+        module = learner.module[DEFAULT_MODULE_ID].unwrapped()
+        before = {k: v.clone() for k, v in module.state_dict().items()}
+        steps = algo.local_replay_buffer.get_num_timesteps()
+        learner.reset_networks()
+        after = module.state_dict()
+        for prefix in ("critics.", "policy.", "termination."):
+            changed = [k for k in before if k.startswith(prefix) and not torch.equal(before[k], after[k])]
+            assert changed, f"{prefix} kept its trained weights"
+        assert torch.equal(after["margins.xi"], before["margins.xi"]), "a learned margin is kept"
+        for online, target in module.get_target_network_pairs():
+            assert all(torch.equal(a, b) for a, b in zip(online.parameters(), target.parameters()))
+        optimisers = dict(learner.get_optimizers_for_module(DEFAULT_MODULE_ID))
+        assert all(not optimisers[name].state for name in ("critic", "actor", "termination"))
+        assert optimisers["margin"].state, "the margin's optimiser goes on"
+        assert algo.local_replay_buffer.get_num_timesteps() == steps
+        assert np.isfinite(algo.train()["learners"][DEFAULT_MODULE_ID]["inter_q_loss"])
+    finally:
+        algo.stop()
+
+
+def test_networks_reset_once_per_interval_of_sampled_env_steps_and_the_count_is_checkpointed(ray_session, tmp_path):
+    algo = fast_config(reset_interval_env_steps=300, num_steps_sampled_before_learning_starts=0).build_algo()
+    try:
+        for _ in range(4):
+            result = algo.train()
+        sampled = result["env_runners"]["num_env_steps_sampled_lifetime"]
+        assert sampled >= 600
+        assert algo.get_state()["soc_counters"]["network_resets"] == sampled // 300
+        restored = SOC.from_checkpoint(algo.save_to_path(tmp_path / "soc"))
+        try:
+            assert restored.get_state()["soc_counters"]["network_resets"] == sampled // 300
         finally:
             restored.stop()
     finally:

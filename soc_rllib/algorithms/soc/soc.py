@@ -198,6 +198,7 @@ class SOCConfig(AlgorithmConfig):
         self.train_batch_size_per_learner = 64 * 20
         self.num_steps_sampled_before_learning_starts = 1000
         self.replay_buffer_config = {"type": SequenceEpisodeReplayBuffer, "capacity": 100_000}
+        self.reset_interval_env_steps = None
         # A resumed trial continues on the buffer it had, not on a fresh warm-up (README: checkpoint sizes).
         self.store_buffer_in_checkpoints = True
         # Sampling: 8 envs x 100 steps per request to the EnvRunner; shorter fragments
@@ -261,6 +262,7 @@ class SOCConfig(AlgorithmConfig):
         replay_buffer_config: dict[str, Any] = NotProvided,
         num_steps_sampled_before_learning_starts: int = NotProvided,
         store_buffer_in_checkpoints: bool = NotProvided,
+        reset_interval_env_steps: int | None = NotProvided,
         **kwargs,
     ) -> SOCConfig:
         """Sets SOC's training settings.
@@ -329,6 +331,12 @@ class SOCConfig(AlgorithmConfig):
                 checkpoint (``save_to_path``), so that a restored algorithm replays what
                 the original had; False keeps checkpoints small (networks, optimisers
                 and counters only) and a restored algorithm refills an empty buffer.
+            reset_interval_env_steps: None (default) never; a number of env steps: every
+                time that many more have been sampled, the networks (critics and their
+                targets, intra-option policy, termination, discriminator) start again from
+                a fresh initialisation with fresh optimiser state, the replay buffer and a
+                learned alpha or margin kept: the resets that let high replay ratios keep
+                learning (Nikishin et al. 2022; D'Oro et al. 2023). Not in the thesis.
         """
         keywords = dict(locals())
         super().training(**kwargs)
@@ -425,6 +433,8 @@ class SOCConfig(AlgorithmConfig):
                 f"sequence of sequence_length={self.sequence_length} steps",
             )
         check_bool(self, "store_buffer_in_checkpoints")
+        if self.reset_interval_env_steps is not None:
+            check_int(self, "reset_interval_env_steps", low=1, unit="env steps, or None never to reset")
         if replay_buffer_class(self.replay_buffer_config) is None:
             fail(
                 self,
@@ -522,6 +532,7 @@ class SOC(Algorithm):
         self._updates_owed = 0.0
         self._env_runners_lost_since: float | None = None
         self._transitions_trained = 0
+        self._network_resets = 0
         self._option_counts_iteration = -1
         self._option_counts = OptionCounts.zeros(config.num_options)
         # Sequences that start an episode start from the module's initial state.
@@ -545,6 +556,7 @@ class SOC(Algorithm):
             state[COUNTERS_STATE] = {
                 "transitions_trained": self._transitions_trained,
                 "updates_owed": self._updates_owed,
+                "network_resets": self._network_resets,
             }
         if self.config.store_buffer_in_checkpoints and self._check_component(
             REPLAY_BUFFER_STATE, components, not_components
@@ -558,6 +570,7 @@ class SOC(Algorithm):
         if COUNTERS_STATE in state:
             self._transitions_trained = state[COUNTERS_STATE]["transitions_trained"]
             self._updates_owed = state[COUNTERS_STATE]["updates_owed"]
+            self._network_resets = state[COUNTERS_STATE].get("network_resets", 0)
         if REPLAY_BUFFER_STATE in state:
             self.local_replay_buffer.set_state(state[REPLAY_BUFFER_STATE])
 
@@ -578,6 +591,7 @@ class SOC(Algorithm):
         sampled_lifetime = self.metrics.peek((ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME), default=0)
         if sampled_lifetime < self.config.num_steps_sampled_before_learning_starts:
             return
+        reset = self._reset_networks_if_due(sampled_lifetime)
         sequence_length = self.config.sequence_length
         num_sequences = self.config.train_batch_size_per_learner // sequence_length
         transitions_per_update = num_sequences * sequence_length  # padding included
@@ -607,9 +621,18 @@ class SOC(Algorithm):
 
         self.metrics.log_value(NUM_TRANSITIONS_TRAINED_LIFETIME, self._transitions_trained, window=1)
         self.metrics.log_value(REPLAY_RATIO, self._transitions_trained / max(sampled_lifetime, 1), window=1)
-        if num_updates:
+        if num_updates or reset:
             with self.metrics.log_time((TIMERS, SYNCH_WORKER_WEIGHTS_TIMER)):
                 self.env_runner_group.sync_weights(from_worker_or_learner_group=self.learner_group, inference_only=True)
+
+    def _reset_networks_if_due(self, sampled_lifetime: int) -> bool:
+        """Re-initialise the Learner's networks once per ``reset_interval_env_steps`` sampled; True if it did."""
+        interval = self.config.reset_interval_env_steps
+        if interval is None or sampled_lifetime // interval <= self._network_resets:
+            return False
+        self._network_resets = sampled_lifetime // interval
+        self.learner_group.foreach_learner(lambda learner: learner.reset_networks())
+        return True
 
     def _sample_episodes(self) -> tuple[list, list]:
         """One fragment per EnvRunner, and the EnvRunners' metrics.

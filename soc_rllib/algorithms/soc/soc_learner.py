@@ -14,6 +14,7 @@ import torch
 from ray.rllib.core.columns import Columns
 from ray.rllib.core.learner.torch.torch_learner import TorchLearner
 from ray.rllib.core.rl_module.apis import TargetNetworkAPI
+from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
 from ray.rllib.utils.annotations import override
 
 from soc_rllib.algorithms.soc import losses
@@ -53,6 +54,8 @@ ALPHA_COMPONENT = "alpha"
 MARGIN_COMPONENT = "margin"
 DISCRIMINATOR_COMPONENT = "discriminator"
 """Optimizer names: one per component; ``alpha``, ``margin`` and ``discriminator`` only when they are learned."""
+KEPT_ON_RESET = ("temperature.", "margins.", "_target_critics.")
+"""Module state a network reset leaves alone: dual variables, and the targets it copies from the fresh critics."""
 LOGGED_METRICS = (
     INTER_Q_LOSS,
     INTRA_Q_LOSS,
@@ -297,6 +300,24 @@ class SOCTorchLearner(TorchLearner):
             metrics[OPTION_STATE_INFORMATION] = terms[OPTION_STATE_INFORMATION]
         self.metrics.log_dict(metrics, key=module_id, window=1)
         return sum(terms[name] for name in LOSS_NAMES if name in terms)
+
+    def reset_networks(self) -> None:
+        """Every network from a fresh initialisation, its optimiser's moments cleared; alpha and xi kept.
+
+        The fresh weights are those of a new module built from this one's spec (so every custom
+        initialisation, e.g. ``termination_bias_init``, holds), copied into the existing parameters,
+        which the optimisers keep referencing; the target critics restart equal to the critics.
+        """
+        fresh_modules = MultiRLModuleSpec.from_module(self.module).build()
+        for module_id, module in self.module._rl_modules.items():
+            module = module.unwrapped()
+            fresh = fresh_modules[module_id].unwrapped().state_dict()
+            module.load_state_dict({k: v for k, v in fresh.items() if not k.startswith(KEPT_ON_RESET)}, strict=False)
+            for online, target in module.get_target_network_pairs():
+                target.load_state_dict(online.state_dict())
+            for name, optimizer in self.get_optimizers_for_module(module_id):
+                if name not in (ALPHA_COMPONENT, MARGIN_COMPONENT):
+                    optimizer.state.clear()
 
     @override(TorchLearner)
     def after_gradient_based_update(self, *, timesteps: dict[str, Any]) -> None:
