@@ -350,19 +350,24 @@ def test_a_learned_margin_moves_towards_the_target_duration(ray_session, duratio
 
 def test_option_diversity_trains_its_discriminator_and_checkpoints_it(ray_session, tmp_path):
     algo = fast_config(option_diversity=0.01, discriminator_lr=1e-2).build_algo()
+
+    def learner_module(algorithm):
+        return algorithm.learner_group._learner.module[DEFAULT_MODULE_ID].unwrapped()
+
     try:
-        initial = algo.get_module().discriminator.weight.detach().clone()
+        assert not hasattr(algo.get_module(), "discriminator"), "the EnvRunner's inference-only module goes without"
+        initial = learner_module(algo).discriminator.weight.detach().clone()
         for _ in range(2):
             result = algo.train()
         learner = result["learners"][DEFAULT_MODULE_ID]
         assert np.isfinite(learner["discriminator_loss"]) and np.isfinite(learner["option_state_information"])
         assert learner["discriminator_learning_rate"] == pytest.approx(1e-2)
-        trained = algo.get_module().discriminator.weight.detach()
+        trained = learner_module(algo).discriminator.weight.detach()
         assert not torch.equal(trained, initial)
         restored = SOC.from_checkpoint(algo.save_to_path(tmp_path / "soc"))
         try:
-            assert torch.equal(restored.get_module().discriminator.weight, trained)
-            assert restored.get_module().option_diversity == pytest.approx(0.01)
+            assert torch.equal(learner_module(restored).discriminator.weight, trained)
+            assert learner_module(restored).option_diversity == pytest.approx(0.01)
         finally:
             restored.stop()
     finally:

@@ -126,8 +126,9 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
         if self.learns_margin:
             self.margins = TerminationMargins(self.num_options, cfg["termination_margin"])
         self.option_diversity = float(cfg.get("option_diversity") or 0.0)
-        if self.learns_diversity:
+        if self.learns_diversity and not self.inference_only:
             # q(omega | s) on the first critic trunk's features (detached by the Learner): which option is in use here.
+            # Only the Learner trains and reads it, so EnvRunners' inference-only modules go without.
             self.discriminator = torch.nn.Linear(cfg["critic_hidden_size"], self.num_options)
 
     @property
@@ -316,7 +317,7 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
 
     @override(InferenceOnlyAPI)
     def get_non_inference_attributes(self) -> list[str]:
-        return ["_target_critics"]
+        return ["_target_critics", "discriminator"]
 
     def mechanism_selection(self) -> tuple[torch.Tensor, torch.Tensor] | None:
         """softmax(W^P) per option and its top-k mask ``[O, K]`` (None for OC)."""
