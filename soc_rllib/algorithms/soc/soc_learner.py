@@ -54,8 +54,8 @@ ALPHA_COMPONENT = "alpha"
 MARGIN_COMPONENT = "margin"
 DISCRIMINATOR_COMPONENT = "discriminator"
 """Optimizer names: one per component; ``alpha``, ``margin`` and ``discriminator`` only when they are learned."""
-KEPT_ON_RESET = ("temperature.", "margins.", "_target_critics.")
-"""Module state a network reset leaves alone: dual variables, and the targets it copies from the fresh critics."""
+KEPT_ON_RESET = ("temperature.", "margins.")
+"""Module state a network reset leaves alone: the dual variables (a learned alpha and margin), not networks."""
 LOGGED_METRICS = (
     INTER_Q_LOSS,
     INTRA_Q_LOSS,
