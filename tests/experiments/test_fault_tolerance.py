@@ -64,16 +64,19 @@ def test_a_killed_trial_resumes_from_its_checkpoint(ray_session, tmp_path):
     pids = [line["pid"] for line in killed]
     assert killer.killed["pid"] in pids and len(set(pids)) == 2, "the trial ran in a second process after the kill"
     restart = pids.index(next(pid for pid in pids if pid != killer.killed["pid"]))
+    assert set(pids[:restart]) == {killer.killed["pid"]}, "the lines of the killed process come first"
     steps = [line["env_steps"] for line in killed]
     assert steps == sorted(steps) and len(set(steps)) == len(steps), f"env steps went back: {steps}"
-    # Resumed at the checkpoint of the last report before the kill, not from zero.
-    assert steps[restart - 1] == killer.killed["env_steps"]
+    # Resumed from a checkpoint, not from zero. Which one is Tune's race to win: the killer reads the storage copy
+    # of result.json, which lags the driver's, and a retried trial restores that copy, so the line of a report
+    # checkpointed just before the kill can be missing here while its checkpoint is the one resumed.
     assert steps[restart] > killer.killed["env_steps"] >= 1000
     # The retried trial replays the buffer of its checkpoint: every env step so far, not only those since the kill.
     buffer_steps = [line[REPLAY_BUFFER_ENV_STEPS] for line in killed]
     assert buffer_steps[restart] == steps[restart] > steps[restart] - steps[restart - 1]
     assert buffer_steps == steps, "the buffer (capacity 100k) holds every env step sampled"
-    assert [line["evaluations"] for line in killed] == list(range(1, len(killed) + 1))
+    # The evaluation count is restored with the checkpoint: one evaluation per 1,000 env steps, across the restart.
+    assert [line["evaluations"] for line in killed] == [step // 1000 for step in steps]
     assert steps[-1] >= BUDGET
     assert all(group.n_planned == len(group.complete) for group in summary.report.groups)
 
