@@ -54,8 +54,9 @@ ALPHA_COMPONENT = "alpha"
 MARGIN_COMPONENT = "margin"
 DISCRIMINATOR_COMPONENT = "discriminator"
 """Optimizer names: one per component; ``alpha``, ``margin`` and ``discriminator`` only when they are learned."""
-KEPT_ON_RESET = ("temperature.", "margins.")
-"""Module state a network reset leaves alone: the dual variables (a learned alpha and margin), not networks."""
+KEPT_ON_RESET = {ALPHA_COMPONENT: "temperature.", MARGIN_COMPONENT: "margins."}
+"""What a network reset leaves alone, by optimizer name: the dual variables (a learned alpha and margin), whose
+module state lives under these prefixes; they track targets, not features, so a fresh start would only undo them."""
 LOGGED_METRICS = (
     INTER_Q_LOSS,
     INTRA_Q_LOSS,
@@ -311,12 +312,21 @@ class SOCTorchLearner(TorchLearner):
         fresh_modules = MultiRLModuleSpec.from_module(self.module).build()
         for module_id, module in self.module._rl_modules.items():
             module = module.unwrapped()
-            fresh = fresh_modules[module_id].unwrapped().state_dict()
-            module.load_state_dict({k: v for k, v in fresh.items() if not k.startswith(KEPT_ON_RESET)}, strict=False)
+            fresh_module = fresh_modules[module_id].unwrapped()
+            fresh_module.make_target_networks()  # as the Learner did for this module: the two state dicts match
+            fresh = fresh_module.state_dict()
+            kept_prefixes = tuple(KEPT_ON_RESET.values())
+            missing, unexpected = module.load_state_dict(
+                {key: value for key, value in fresh.items() if not key.startswith(kept_prefixes)}, strict=False
+            )
+            if unexpected or not all(key.startswith(kept_prefixes) for key in missing):
+                raise RuntimeError(
+                    f"a fresh {module_id!r} module differs from the one it resets: {missing + unexpected}"
+                )
             for online, target in module.get_target_network_pairs():
                 target.load_state_dict(online.state_dict())
             for name, optimizer in self.get_optimizers_for_module(module_id):
-                if name not in (ALPHA_COMPONENT, MARGIN_COMPONENT):
+                if name not in KEPT_ON_RESET:
                     optimizer.state.clear()
 
     @override(TorchLearner)
