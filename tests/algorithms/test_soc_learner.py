@@ -211,8 +211,31 @@ def test_option_diversity_adds_its_bonus_to_the_rewards_and_trains_only_the_disc
     assert module.discriminator.weight.grad is None or not module.discriminator.weight.grad.any()
 
 
+@pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])
+def test_a_centred_diversity_bonus_enters_the_rewards_less_its_batch_mean(config_cls):
+    config = config_cls().environment(MINIGRID).training(td_lambda=0.0, option_diversity=0.1)
+    module = build_module(config_cls, MINIGRID, option_diversity=0.1)
+    module.make_target_networks()
+    batch = random_batch(module)
+    mask = batch[LOSS_MASK]
+    mask[:, -2:] = False  # the mean is over valid steps only
+    raw = terms_of(module, config, batch)
+    centred = terms_of(module, config.copy().training(option_diversity_centred=True), batch)
+
+    logits = module.discriminator(module.forward_train(batch)["critic_hidden"][0, :, :-1])
+    bonus = losses.diversity_bonus(logits, batch[OPTIONS], 0.1, mask)
+    mean = bonus[mask].mean()
+    assert mean.abs() > 1e-3, "the batch's bonus has a mean for centring to take away"
+    shift = centred["intra_target"] - raw["intra_target"]
+    torch.testing.assert_close(shift, torch.full_like(shift, -mean.item()), rtol=1e-4, atol=1e-6)
+    # What the run measures is unchanged: the information estimate is that of the raw bonus.
+    assert centred[OPTION_STATE_INFORMATION].item() == pytest.approx(raw[OPTION_STATE_INFORMATION].item())
+
+
 def test_option_diversity_needs_two_options_and_a_non_negative_scale():
     with pytest.raises(ValueError, match="option_diversity must be >= 0"):
         SOCConfig().environment(MINIGRID).training(option_diversity=-0.1).validate()
     with pytest.raises(ValueError, match="needs num_options >= 2"):
         SOCConfig().environment(MINIGRID).training(option_diversity=0.1, num_options=1).validate()
+    with pytest.raises(ValueError, match="option_diversity_centred must be"):
+        SOCConfig().environment(MINIGRID).training(option_diversity=0.1, option_diversity_centred="yes").validate()

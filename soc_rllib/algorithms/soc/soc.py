@@ -189,6 +189,7 @@ class SOCConfig(AlgorithmConfig):
         self.option_epsilon = 0.1
         self.option_temperature = 1.0
         self.option_diversity = 0.0
+        self.option_diversity_centred = False
         # Replay.
         self.replay_ratio = 32.0
         self.sequence_length = 20
@@ -256,6 +257,7 @@ class SOCConfig(AlgorithmConfig):
         option_epsilon: float = NotProvided,
         option_temperature: float = NotProvided,
         option_diversity: float = NotProvided,
+        option_diversity_centred: bool = NotProvided,
         replay_ratio: float = NotProvided,
         sequence_length: int = NotProvided,
         burn_in_length: int = NotProvided,
@@ -319,6 +321,11 @@ class SOCConfig(AlgorithmConfig):
                 is in use where, and each step's reward gains
                 ``lambda (log q(omega_t | s_t) - log p(omega_t))``, p the options' share of
                 the batch; its mean estimates I(omega; s). 0 (default) turns it off.
+            option_diversity_centred: subtract the bonus's batch mean before it enters the
+                rewards. Uncentred, the bonus pays lambda I(omega; s) >= 0 each step, which
+                over gamma's horizon can outweigh the task's reward and make staying in the
+                episode worth more than ending it; centred, it only ranks steps by how well
+                the state names their option.
             replay_ratio: trained transitions per sampled env step.
             sequence_length: steps per replayed sequence.
             burn_in_length: steps that only warm up the recurrent state of a
@@ -433,6 +440,7 @@ class SOCConfig(AlgorithmConfig):
                 f"sequence of sequence_length={self.sequence_length} steps",
             )
         check_bool(self, "store_buffer_in_checkpoints")
+        check_bool(self, "option_diversity_centred")
         if self.reset_interval_env_steps is not None:
             check_int(self, "reset_interval_env_steps", low=1, unit="env steps, or None never to reset")
         if replay_buffer_class(self.replay_buffer_config) is None:

@@ -204,10 +204,11 @@ def soc_loss_terms(module, config, batch: dict[str, Any], fwd_out: dict[str, tor
         # q(omega | s_t) on the first trunk's features, detached: the discriminator shapes no critic.
         logits = module.discriminator(hidden[0, :, :-1].detach())  # [N, T, O]
         bonus = losses.diversity_bonus(logits, options, module.option_diversity, mask)
-        rewards = rewards + bonus
+        mean_bonus = masked_mean(bonus, mask)
+        rewards = rewards + (bonus - mean_bonus if config.option_diversity_centred else bonus)
         diversity = {
             DISCRIMINATOR_LOSS: losses.option_discriminator_loss(logits, options, mask),
-            OPTION_STATE_INFORMATION: masked_mean(bonus, mask) / module.option_diversity,
+            OPTION_STATE_INFORMATION: mean_bonus / module.option_diversity,
         }
     intra_target = intra_option_target(config, batch, beta_next, q_psi_next_target, alpha, policy.entropy, rewards)
     terms = {
