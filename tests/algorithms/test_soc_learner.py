@@ -232,6 +232,33 @@ def test_a_centred_diversity_bonus_enters_the_rewards_less_its_batch_mean(config
     assert centred[OPTION_STATE_INFORMATION].item() == pytest.approx(raw[OPTION_STATE_INFORMATION].item())
 
 
+@pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])
+def test_the_termination_prior_adds_its_weighted_kl_to_the_termination_loss_alone(config_cls):
+    config = config_cls().environment(MINIGRID).training(target_option_duration=4.0)
+    module = build_module(config_cls, MINIGRID, target_option_duration=4.0)
+    module.make_target_networks()
+    batch = random_batch(module)
+    batch[Columns.TERMINATEDS][:, -1] = True  # no beta is learned at a terminal state
+    plain = terms_of(module, config, batch)
+    prior = terms_of(module, config.copy().training(termination_prior_weight=0.05), batch)
+    kl = losses.termination_prior_kl(plain["beta_next"], 0.25, batch[Columns.TERMINATEDS], batch[LOSS_MASK])
+    assert kl > 0
+    assert prior[TERMINATION_LOSS].item() == pytest.approx(plain[TERMINATION_LOSS].item() + 0.05 * kl.item(), rel=1e-5)
+    for name in (INTER_Q_LOSS, INTRA_Q_LOSS, POLICY_LOSS, "margin_loss"):
+        assert prior[name].item() == pytest.approx(plain[name].item()), name
+
+
+def test_the_termination_prior_needs_a_target_duration_above_one_step():
+    with pytest.raises(ValueError, match="termination_prior_weight must be >= 0"):
+        SOCConfig().environment(MINIGRID).training(termination_prior_weight=-1.0).validate()
+    for duration in (None, 1):
+        with pytest.raises(ValueError, match="needs target_option_duration > 1"):
+            SOCConfig().environment(MINIGRID).training(
+                termination_prior_weight=0.1, target_option_duration=duration
+            ).validate()
+    SOCConfig().environment(MINIGRID).training(termination_prior_weight=0.1, target_option_duration=4).validate()
+
+
 def test_option_diversity_needs_two_options_and_a_non_negative_scale():
     with pytest.raises(ValueError, match="option_diversity must be >= 0"):
         SOCConfig().environment(MINIGRID).training(option_diversity=-0.1).validate()

@@ -373,6 +373,36 @@ def test_margin_loss_by_hand_raises_xi_where_beta_fires_above_the_target_rate():
     assert beta.grad is None
 
 
+def test_termination_prior_kl_by_hand():
+    beta = T([0.5, 0.25, 0.9])
+    terminated = T([False, False, True])  # no beta is learned at a terminal state
+    loss = L.termination_prior_kl(beta, 0.25, terminated)
+    # KL(0.5 || 0.25) = 0.5 ln(0.5/0.25) + 0.5 ln(0.5/0.75); KL(0.25 || 0.25) = 0; the terminal step counts 0
+    assert close(loss, (0.5 * math.log(2.0) + 0.5 * math.log(2.0 / 3.0)) / 3.0)
+    mask = T([True, False, False])
+    assert close(L.termination_prior_kl(beta, 0.25, terminated, mask), 0.5 * math.log(2.0) + 0.5 * math.log(2.0 / 3.0))
+
+
+def test_termination_loss_with_the_prior_has_its_optimum_between_0_and_1():
+    # Per state: beta A + c KL(beta || r) is minimised at beta = sigmoid(logit(r) - A / c), where eq. 3.18
+    # alone sends beta to 0 (A > 0) or 1 (A < 0).
+    advantage, rate, weight = T([-0.05, 0.0, 0.02, 0.05]), 0.25, 0.02
+    logits = torch.zeros(4, requires_grad=True)
+    optimiser = torch.optim.Adam([logits], lr=0.05)
+    terminated = torch.zeros(4, dtype=torch.bool)
+    for _ in range(3000):
+        optimiser.zero_grad()
+        beta = torch.sigmoid(logits)
+        loss = L.termination_loss(beta, advantage, torch.zeros(4), terminated) + weight * L.termination_prior_kl(
+            beta, rate, terminated
+        )
+        loss.backward()
+        optimiser.step()
+    expected = torch.sigmoid(torch.logit(T(rate)) - advantage / weight)
+    torch.testing.assert_close(torch.sigmoid(logits).detach(), expected, atol=1e-3, rtol=0)
+    assert 0.01 < expected.min() and expected.max() < 0.95 and expected[1] == pytest.approx(rate)
+
+
 # --------------------------------------------------------------------------- #
 # Learned alpha
 # --------------------------------------------------------------------------- #

@@ -424,6 +424,36 @@ def termination_loss(
     return masked_mean(per_step, mask)
 
 
+PROBABILITY_FLOOR = 1e-6
+
+
+def termination_prior_kl(
+    beta_next: Tensor, prior_rate: float, terminated: Tensor, mask: Tensor | None = None
+) -> Tensor:
+    """Mean ``KL(Bernoulli(beta_omega(s')) || Bernoulli(rate))`` over the steps beta is learned at (not in the thesis).
+
+    Eq. 3.18's loss is linear in beta, so it drives each state's beta to 0 or 1
+    by the sign of ``A + xi`` alone; where one option is best nearly everywhere
+    A is near 0 and beta's mean swings with small changes of xi or the critics.
+    Added with weight c, the KL gives the termination objective an interior
+    optimum, ``beta(s') = sigmoid(logit(rate) - (A + xi) / c)``: beta moves
+    smoothly with the advantage and sits at the prior rate where it is near 0.
+
+    Args:
+        beta_next: beta_{omega_t}(s_{t+1}) in [0, 1], ``[*B]``.
+        prior_rate: the prior's termination probability, in (0, 1).
+        terminated: environment termination at s_{t+1} (no beta is learned there), ``[*B]``.
+        mask: valid steps, bool ``[*B]``.
+
+    Returns:
+        Scalar loss.
+    """
+    check_same_shape("terminated", terminated, "beta_next", beta_next)
+    beta = beta_next.clamp(PROBABILITY_FLOOR, 1.0 - PROBABILITY_FLOOR)
+    kl = beta * torch.log(beta / prior_rate) + (1.0 - beta) * torch.log((1.0 - beta) / (1.0 - prior_rate))
+    return masked_mean(kl * _not_terminated(terminated, beta_next), mask)
+
+
 def alpha_loss(log_alpha: Tensor, log_pi: Tensor, target_entropy: float, mask: Tensor | None = None) -> Tensor:
     """Loss of a learned entropy coefficient (SAC's automatic temperature; not in the thesis).
 

@@ -178,6 +178,7 @@ class SOCConfig(AlgorithmConfig):
         self.tau = library_default("tau")
         self.termination_margin = library_default("termination_margin")
         self.target_option_duration = None
+        self.termination_prior_weight = 0.0
         self.termination_bias_init = None
         self.normalize_termination_advantage = False
         self.option_value = library_default("option_value")
@@ -249,6 +250,7 @@ class SOCConfig(AlgorithmConfig):
         tau: float = NotProvided,
         termination_margin: float = NotProvided,
         target_option_duration: float | None = NotProvided,
+        termination_prior_weight: float = NotProvided,
         termination_bias_init: float | None = NotProvided,
         normalize_termination_advantage: bool = NotProvided,
         option_value: str = NotProvided,
@@ -302,6 +304,12 @@ class SOCConfig(AlgorithmConfig):
                 of steps >= 1 learns one xi per option, a dual variable that rises
                 while beta fires more often than once per that many steps and falls
                 while less often (not in the thesis).
+            termination_prior_weight: c >= 0 of a KL divergence of each state's
+                Bernoulli(beta) from a Bernoulli(1 / target_option_duration) prior, added to
+                beta's loss (not in the thesis). Eq. 3.18 alone pushes beta to 0 or 1 by
+                the advantage's sign, so its mean swings; with c > 0 the optimum is
+                ``sigmoid(logit(1/d) - (A + xi) / c)``, in between. 0 (default) turns it
+                off; > 0 needs ``target_option_duration`` > 1.
             termination_bias_init: initial bias of beta's logits (None: PyTorch's
                 default init, beta near 0.5); e.g. -2 starts options near beta 0.12.
             normalize_termination_advantage: divide beta's advantages by their
@@ -414,6 +422,13 @@ class SOCConfig(AlgorithmConfig):
         check_number(self, "termination_margin")
         check_number(self, "target_option_duration", low=1, none="keep termination_margin fixed")
         check_number(self, "termination_bias_init", none="keep PyTorch's initialisation")
+        check_number(self, "termination_prior_weight", low=0)
+        if self.termination_prior_weight > 0 and not (self.target_option_duration or 0) > 1:
+            fail(
+                self,
+                f"termination_prior_weight={self.termination_prior_weight} draws beta towards 1 / "
+                f"target_option_duration and needs target_option_duration > 1, got {self.target_option_duration!r}",
+            )
         check_number(self, "option_diversity", low=0)
         if self.option_diversity > 0 and self.num_options < 2:
             fail(

@@ -237,6 +237,12 @@ def soc_loss_terms(module, config, batch: dict[str, Any], fwd_out: dict[str, tor
     if module.learns_alpha:
         log_alpha = module.temperature.log_alpha[options.long()]
         terms[ALPHA_LOSS] = losses.alpha_loss(log_alpha, -policy.entropy, module.target_entropy, mask)
+    if config.termination_prior_weight > 0:
+        terms[TERMINATION_LOSS] = terms[TERMINATION_LOSS] + config.termination_prior_weight * (
+            losses.termination_prior_kl(
+                beta_next, 1.0 / module.target_option_duration, batch[Columns.TERMINATEDS], mask
+            )
+        )
     if module.learns_margin:
         terms[MARGIN_LOSS] = losses.margin_loss(
             margin_per_option[options.long()],
