@@ -227,6 +227,7 @@ EXPECTED_TRIALS = {
     "study_options_doorkey.yaml": 2 * 1 * 5,
     "study_options_division.yaml": 4 * 1 * 3,
     "study_options_centred.yaml": 4 * 1 * 3,
+    "study_options_prior.yaml": 4 * 1 * 3,
 }
 
 
