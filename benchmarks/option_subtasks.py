@@ -6,7 +6,9 @@ options and terminations sampled as in training) and tabulates, per seed: the fi
 V, the mean option duration and termination rate at the end of training (the trial's own series) and in
 the analysis episodes, and for each sub-task (before key / key held / door open) the option with the
 largest share of its steps. An option *owns* a sub-task when it takes more than half of that sub-task's
-steps; a run *divides* the task when at least two different options each own a sub-task.
+steps; a run *divides* the task when at least two different options each own a sub-task. Beside them, the
+termination rate's min / median / max over the reports of the run's second half: how far beta still swings,
+which decides how typical the final checkpoint's duration is.
 
     python benchmarks/option_subtasks.py results/study_options_screen --env MiniGrid-DoorKey-5x5-v0 \\
         --out subtasks.md --json subtasks.json
@@ -26,6 +28,7 @@ import numpy as np
 
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.report import METRIC_V, format_mean_std, load_experiment, run_metric, summarise
+from soc_rllib.experiments.report.loading import TrialRun, as_number
 
 OWNS = 0.5
 """The share of a sub-task's steps above which one option owns that sub-task."""
@@ -57,6 +60,19 @@ def divides(owned: list[tuple[str, int | None, float]]) -> bool:
     return len({option for _, option, _ in owned if option is not None}) >= 2
 
 
+def second_half_range(run: TrialRun, key: str, budget_env_steps: float) -> tuple[float, float, float]:
+    """(min, median, max) of ``key`` over the run's reports past half its budget; NaNs without one."""
+    values = [
+        as_number(record.get(key))
+        for record in run.records
+        if (as_number(record.get(keys.ENV_STEPS)) or 0) > budget_env_steps / 2
+    ]
+    finite = np.asarray([v for v in values if v is not None and np.isfinite(v)], dtype=float)
+    if not finite.size:
+        return (float("nan"),) * 3
+    return float(finite.min()), float(np.median(finite)), float(finite.max())
+
+
 def analyse_experiment(
     experiment_dir: Path, env: str, episodes: int, analyses_to: Path | None, records: list[dict]
 ) -> str:
@@ -77,9 +93,10 @@ def analyse_experiment(
         "",
         (
             "| row | seed | final V | mean option duration (train / analysis) | termination rate (train / analysis) "
+            "| second half's termination rate (min / median / max) "
             "| before key | key held | door open | two options own sub-tasks |"
         ),
-        "|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     summary = []
     for group in groups:
@@ -94,6 +111,7 @@ def analyse_experiment(
             final_v = run_metric(run, METRIC_V, group.budget_env_steps)
             divided.append(divides(owned))
             durations.append(stats["mean_duration_steps"])
+            swing = second_half_range(run, keys.TERMINATION_RATE, group.budget_env_steps)
             cells = [
                 f"{'o' + str(option) if option is not None else '-'} {share:.0%}" if np.isfinite(share) else "no steps"
                 for _, option, share in owned
@@ -102,6 +120,7 @@ def analyse_experiment(
                 f"| {group.algorithm} | {run.seed} | {final_v:.2f} "
                 f"| {run.last(keys.MEAN_OPTION_DURATION):.2f} / {stats['mean_duration_steps']:.2f} "
                 f"| {run.last(keys.TERMINATION_RATE):.3f} / {stats['termination_rate']:.3f} "
+                f"| {' / '.join(f'{value:.3f}' for value in swing)} "
                 f"| {' | '.join(cells)} | {'yes' if divided[-1] else 'no'} |"
             )
             records.append(
@@ -113,6 +132,7 @@ def analyse_experiment(
                     "train": {
                         "mean_duration_steps": run.last(keys.MEAN_OPTION_DURATION),
                         "termination_rate": run.last(keys.TERMINATION_RATE),
+                        "second_half_termination_rate": dict(zip(("min", "median", "max"), swing, strict=True)),
                     },
                     "analysis": {
                         key: stats[key] for key in ("mean_duration_steps", "termination_rate", "usage", "subtasks")

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
+import numpy as np
 import pytest
 
-from benchmarks.option_subtasks import divides, last_checkpoint, owners
+from benchmarks.option_subtasks import divides, last_checkpoint, owners, second_half_range
+from soc_rllib.experiments.report.loading import TrialRun
 
 NAMES = ["before_key", "key_held", "door_open"]
 
@@ -44,3 +47,12 @@ def test_the_last_checkpoint_is_the_highest_numbered(tmp_path):
     assert last_checkpoint(tmp_path).name == "checkpoint_000010"
     with pytest.raises(FileNotFoundError, match="no checkpoint"):
         last_checkpoint(tmp_path / "checkpoint_000002")
+
+
+def test_the_second_half_range_reads_only_reports_past_half_the_budget():
+    steps_and_rates = [(10, 0.9), (50, 0.01), (60, 0.3), (80, None), (90, 0.05), (100, 0.5)]
+    records = tuple({"env_steps": steps, "options/termination_rate": rate} for steps, rate in steps_and_rates)
+    run = TrialRun({}, Path("run"), np.array([s for s, _ in steps_and_rates]), np.zeros(6), records=records)
+    # 50 is not past half of 100; a report without the key counts for nothing.
+    assert second_half_range(run, "options/termination_rate", 100) == (0.05, 0.3, 0.5)
+    assert all(math.isnan(v) for v in second_half_range(run, "options/termination_rate", 400))
