@@ -228,6 +228,7 @@ EXPECTED_TRIALS = {
     "study_options_division.yaml": 4 * 1 * 3,
     "study_options_centred.yaml": 4 * 1 * 3,
     "study_options_prior.yaml": 4 * 1 * 3,
+    "study_options_prior_doorkey.yaml": 1 * 1 * 5,
 }
 
 
