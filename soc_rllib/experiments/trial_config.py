@@ -8,6 +8,7 @@ from typing import Any
 from soc_rllib.algorithms.soc.soc import SOCConfig
 from soc_rllib.envs import register_user_env
 from soc_rllib.experiments.algorithm_registry import ALGORITHMS
+from soc_rllib.experiments.evaluation import record_episode_end, unbiased_episode_evaluation
 from soc_rllib.experiments.trials import Trial
 
 EVALUATE_ONLY_WHEN_ASKED = 10**9
@@ -42,7 +43,9 @@ def build_algorithm_config(
         evaluation_duration=eval_episodes,
         evaluation_duration_unit="episodes",
         evaluation_num_env_runners=0,
+        # Each env's first episodes count, not the first to end (those over-represent short, successful ones).
+        custom_evaluation_function=unbiased_episode_evaluation,
         # explore=True samples actions (and SOC's options and beta) as in training; False acts greedily.
-        evaluation_config={"explore": eval_explore},
+        evaluation_config={"explore": eval_explore, "callbacks_on_episode_end": record_episode_end},
     )
     return config

@@ -1,0 +1,88 @@
+"""Evaluation that counts a fixed set of episodes, not the first ones to finish.
+
+RLlib's ``evaluation_duration_unit="episodes"`` on an EnvRunner with several
+envs keeps the first ``n`` episodes to *end*. Short episodes end first, and in a
+sparse-reward task the short ones are the successes (a failure runs to the time
+limit), so the mean return over-states the policy's: on 8 envs and 20 episodes, a
+policy that reaches DoorKey's goal in half of its episodes is scored at about 0.6
+(``benchmarks/results/evaluation_bias.md``). Here each env is given its quota of
+episodes before sampling starts (``n // num_envs``, one more for the first
+``n % num_envs``) and only the first episodes each env completes count: which
+episodes count depends on their order within an env, never on how they went, so
+the mean is unbiased. Extra episodes of fast envs are sampled and dropped.
+
+:func:`unbiased_episode_evaluation` is the algorithm's ``custom_evaluation_function``;
+RLlib's own episode metrics (``episode_return_mean``, ``episode_len_mean``, ...)
+are then computed over exactly the counted episodes.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ray.rllib.utils.metrics import ENV_RUNNER_RESULTS, EVALUATION_RESULTS, NUM_ENV_STEPS_SAMPLED, NUM_EPISODES
+
+COUNTED_EPISODES = "_counted_evaluation_episodes"
+"""The EnvRunner's attribute (set by the evaluation, filled by the callback): episode ids per env, in order."""
+STEPS_PER_CALL = 16
+"""Vector steps per ``sample()`` call while quotas are unmet: the most an evaluation overshoots by."""
+
+
+def episode_quotas(num_episodes: int, num_envs: int) -> list[int]:
+    """How many of each env's episodes count: ``num_episodes`` split as evenly as the envs allow."""
+    if num_episodes < 1 or num_envs < 1:
+        raise ValueError(f"need at least one episode and one env, got {num_episodes} episodes and {num_envs} envs")
+    return [num_episodes // num_envs + (index < num_episodes % num_envs) for index in range(num_envs)]
+
+
+def record_episode_end(*, episode, env_runner, env_index: int, **_: Any) -> None:
+    """``on_episode_end`` of the evaluation EnvRunner: note which env finished which episode, in order."""
+    counted = getattr(env_runner, COUNTED_EPISODES, None)
+    if counted is not None:
+        counted[env_index].append(episode.id_)
+
+
+def counted_episode_metrics(env_runner, num_episodes: int) -> dict:
+    """Sample ``num_episodes`` counted episodes on ``env_runner`` from a reset; its reduced metrics over them.
+
+    ``env_runner`` is a ``SingleAgentEnvRunner`` whose config has :func:`record_episode_end` as
+    ``callbacks_on_episode_end``.
+    """
+    quotas = episode_quotas(num_episodes, env_runner.num_envs)
+    counted: list[list[str]] = [[] for _ in quotas]
+    setattr(env_runner, COUNTED_EPISODES, counted)
+    try:
+        force_reset = True  # episodes left over from the last evaluation acted with older weights
+        while any(len(ids) < quota for ids, quota in zip(counted, quotas, strict=True)):
+            env_runner.sample(num_timesteps=STEPS_PER_CALL * env_runner.num_envs, force_reset=force_reset)
+            force_reset = False
+    finally:
+        setattr(env_runner, COUNTED_EPISODES, None)
+    keep = {episode_id for ids, quota in zip(counted, quotas, strict=True) for episode_id in ids[:quota]}
+    # RLlib computes its episode metrics from this list at get_metrics(): leave the counted episodes only.
+    env_runner._done_episodes_for_metrics[:] = [
+        episode for episode in env_runner._done_episodes_for_metrics if episode.id_ in keep
+    ]
+    # num_episodes: the counted ones, not every episode that ended (the dropped ones included).
+    env_runner.metrics.delete(NUM_EPISODES, key_error=False)
+    env_runner.metrics.log_value(NUM_EPISODES, len(keep), reduce="sum")
+    results = env_runner.get_metrics()
+    env_runner._ongoing_episodes_for_metrics.clear()  # chunks of episodes that will never be counted
+    return results
+
+
+def unbiased_episode_evaluation(algorithm, eval_env_runner_group) -> tuple[dict, int, int]:
+    """RLlib's ``custom_evaluation_function``: ``evaluation_duration`` counted episodes on the local EnvRunner.
+
+    The metrics go into the algorithm's logger under ``evaluation/env_runners``, where
+    ``algo.evaluate()`` reads them; returns RLlib's ``(results, env_steps, agent_steps)``.
+    """
+    env_runner = eval_env_runner_group.local_env_runner
+    if env_runner is None:
+        raise ValueError(
+            "the unbiased evaluation runs on the local evaluation EnvRunner: set evaluation_num_env_runners=0"
+        )
+    results = counted_episode_metrics(env_runner, int(algorithm.config.evaluation_duration))
+    env_steps = int(results[NUM_ENV_STEPS_SAMPLED].peek())
+    algorithm.metrics.aggregate([results], key=(EVALUATION_RESULTS, ENV_RUNNER_RESULTS))
+    return {}, env_steps, env_steps
