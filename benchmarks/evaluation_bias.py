@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import ray
+import torch
 from ray.rllib.algorithms.algorithm import Algorithm
 from ray.rllib.utils.metrics import EPISODE_RETURN_MEAN, NUM_ENV_STEPS_SAMPLED
 
@@ -110,6 +111,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "evaluation_bias.md")
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args()
+    torch.set_num_threads(1)  # one core, as a trial's EnvRunner has: the numbers are a trial's evaluation
     ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False)
     results = [
         measure(checkpoint, args.episodes, args.repeats, args.reference_episodes, not args.greedy)
