@@ -178,7 +178,13 @@ def markdown(results: dict[str, Any], rows: list[str], seeds: list[int]) -> str:
             "experiment of its own, run one after another on one machine; each evaluates "
             f"{protocol['eval_episodes']} episodes every {protocol['eval_interval_env_steps']:,} env steps, "
             f"{'actions (and options, terminations) sampled as in training' if protocol['eval_explore'] else 'greedy'}"
-            ", until its first evaluation at the target (`evaluation.stop_at_return`) or else the row's budget"
+            + (
+                ", each env's first episodes counted"
+                if protocol.get("eval_counted")
+                else ", the first episodes to end counted (the evaluation of before ed52a7a, biased towards short "
+                "episodes near the target: `evaluation_bias.md`)"
+            )
+            + ", until its first evaluation at the target (`evaluation.stop_at_return`) or else the row's budget"
             + (f" (here the script's times {protocol['budget_scale']:g})." if protocol["budget_scale"] != 1 else ".")
         ),
         "",
@@ -336,6 +342,7 @@ def main() -> None:
         "eval_interval_env_steps": first["evaluation"]["interval_env_steps"],
         "eval_episodes": first["evaluation"]["episodes"],
         "eval_explore": first["evaluation"].get("explore", True),
+        "eval_counted": True,  # each env's first episodes (ed52a7a); results without the key kept the first to end
         "budget_scale": args.budget_scale,
     }
     path = args.out / RESULTS_JSON
