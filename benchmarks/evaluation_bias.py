@@ -67,10 +67,13 @@ def timed(protocol, env_runner, episodes: int) -> dict[str, float]:
 def measure(checkpoint: Path, episodes: int, repeats: int, reference_episodes: int, explore: bool) -> dict:
     algo = restore_for_evaluation(checkpoint, explore)
     env_runner = algo.eval_env_runner
-    runs = {"first_to_end": [], "counted": []}
-    for _ in range(repeats):  # alternated, so that a change of machine load hits both alike
-        runs["first_to_end"].append(timed(first_to_end, env_runner, episodes))
-        runs["counted"].append(timed(counted, env_runner, episodes))
+    # One protocol after the other, each as a trial runs it: RLlib re-seeds the envs at every episode-unit
+    # evaluation (so each of them meets the same layouts), while counted evaluations after the first go on
+    # with fresh ones.
+    runs = {
+        "first_to_end": [timed(first_to_end, env_runner, episodes) for _ in range(repeats)],
+        "counted": [timed(counted, env_runner, episodes) for _ in range(repeats)],
+    }
     reference = timed(counted, env_runner, reference_episodes)
     num_envs = env_runner.num_envs
     algo.stop()
@@ -121,7 +124,7 @@ def main() -> None:
         "# First episodes to end against counted episodes: the evaluation's bias",
         "",
         (
-            f"{args.repeats} evaluations of {args.episodes} episodes per protocol and checkpoint, alternated, "
+            f"{args.repeats} evaluations of {args.episodes} episodes per protocol and checkpoint, one protocol after the other, "
             f"{'greedy' if args.greedy else 'sampled as in training'}, on the checkpoint's evaluation EnvRunner "
             f"({results[0]['num_envs']} envs); mean ± std over the evaluations."
         ),
