@@ -48,6 +48,13 @@ def counted_episode_metrics(env_runner, num_episodes: int) -> dict:
     ``env_runner`` is a ``SingleAgentEnvRunner`` whose config has :func:`record_episode_end` as
     ``callbacks_on_episode_end``.
     """
+    callbacks = env_runner.config.callbacks_on_episode_end
+    if record_episode_end not in (callbacks if isinstance(callbacks, (list, tuple)) else [callbacks]):
+        # Without it no episode is ever counted, and sampling would not end.
+        raise ValueError(
+            "counted evaluation needs evaluation_config={'callbacks_on_episode_end': record_episode_end} "
+            "(soc_rllib.experiments.evaluation)"
+        )
     quotas = episode_quotas(num_episodes, env_runner.num_envs)
     counted: list[list[str]] = [[] for _ in quotas]
     setattr(env_runner, COUNTED_EPISODES, counted)

@@ -39,7 +39,7 @@ class FastOrSlowEnv(gym.Env):
         return np.zeros(2, np.float32), float(self.fast and done), done, False, {}
 
 
-def fast_or_slow_algo(counted: bool):
+def fast_or_slow_algo(counted: bool, callback: bool = True):
     FastOrSlowEnv.created = itertools.count()  # each EnvRunner builds its NUM_ENVS sub-envs in index order
     register_env("FastOrSlow-v0", lambda _: FastOrSlowEnv())
     extra = {"custom_evaluation_function": unbiased_episode_evaluation} if counted else {}
@@ -52,7 +52,7 @@ def fast_or_slow_algo(counted: bool):
             evaluation_duration=20,
             evaluation_duration_unit="episodes",
             evaluation_num_env_runners=0,
-            evaluation_config={"callbacks_on_episode_end": record_episode_end},
+            evaluation_config={"callbacks_on_episode_end": record_episode_end} if callback else {},
             **extra,
         )
     )
@@ -75,6 +75,13 @@ def test_counted_evaluation_is_not_biased_towards_short_episodes(ray_session):
         assert results["episode_return_mean"] == pytest.approx(12 / 20)
         assert results["num_episodes"] == 20
         assert results["episode_len_mean"] == pytest.approx((12 * 2 + 8 * 20) / 20)
+    algo.stop()
+
+
+def test_counted_evaluation_refuses_a_runner_without_its_callback(ray_session):
+    algo = fast_or_slow_algo(counted=True, callback=False)
+    with pytest.raises(ValueError, match="callbacks_on_episode_end"):
+        algo.evaluate()
     algo.stop()
 
 
