@@ -13,7 +13,7 @@ same restored weights and the same 8-env evaluation EnvRunner:
 Writes a Markdown table and a JSON file::
 
     python benchmarks/evaluation_bias.py CHECKPOINT [CHECKPOINT ...] --repeats 5 \\
-        --out benchmarks/results/evaluation_bias.md --json benchmarks/results/evaluation_bias.json
+        --out benchmarks/results/evaluation_bias_table.md --json benchmarks/results/evaluation_bias.json
 """
 
 from __future__ import annotations
@@ -111,7 +111,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5, help="evaluations per protocol and checkpoint")
     parser.add_argument("--reference-episodes", type=int, default=160)
     parser.add_argument("--greedy", action="store_true", help="evaluate greedily (default: sampled, as in training)")
-    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "evaluation_bias.md")
+    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "evaluation_bias_table.md")
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args()
     torch.set_num_threads(1)  # one core, as a trial's EnvRunner has: the numbers are a trial's evaluation
