@@ -232,6 +232,8 @@ EXPECTED_TRIALS = {
     "study_options_prior_centred.yaml": 4 * 1 * 3,
     "study_options_doorkey_defaults.yaml": 1 * 1 * 3,
     "study_options_prior_centred_doorkey.yaml": 1 * 1 * 5,
+    "study_options_prior_centred_small.yaml": 2 * 1 * 3,
+    "study_options_prior_centred_small_doorkey.yaml": 1 * 1 * 5,
 }
 
 
