@@ -104,13 +104,22 @@ def _tune(args: argparse.Namespace) -> int:
 def _report(args: argparse.Namespace) -> int:
     """Rebuilds the report of a finished or partial experiment directory."""
     from soc_rllib.experiments import build_report
+    from soc_rllib.experiments.report import export_small_files
+    from soc_rllib.experiments.storage import is_uri
 
+    if args.copy_to is not None and is_uri(args.experiment_dir):
+        print("soc-rllib report: error: --copy-to copies a local experiment directory", file=sys.stderr)
+        return 2
     try:
         report = build_report(args.experiment_dir)
+        if args.copy_to is not None:
+            export_small_files(args.experiment_dir, args.copy_to)
     except (OSError, ValueError) as error:  # OSError: also an unreachable storage URI
         print(f"soc-rllib report: error: {error}", file=sys.stderr)
         return 2
     print(report.markdown)
+    if args.copy_to is not None:
+        print(f"small files (report, params, results; no checkpoints) copied to {args.copy_to}")
     return 0
 
 
@@ -167,7 +176,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--carry-from",
         metavar="DIR",
         help="a new run keeps the complete trials of DIR, an earlier run of the same plan (or its collected copy), "
-        "and runs only the others",
+        "and runs only the others; an Optuna search keeps DIR's ended points and samples only the points left",
     )
     tune.add_argument(
         "--dry-run", action="store_true", help="check the file, print trials, env-step budget and estimated time"
@@ -182,6 +191,12 @@ def build_parser() -> argparse.ArgumentParser:
     tune.set_defaults(handler=_tune)
     report = commands.add_parser("report", help="rebuild the V/AUC report and curves of an experiment directory")
     report.add_argument("experiment_dir", help="the experiment directory, STORAGE/NAME (a local path or a URI)")
+    report.add_argument(
+        "--copy-to",
+        metavar="DEST",
+        help="also copy the report and every trial's params and results (no checkpoints) to DEST, small enough "
+        "to commit; tune --carry-from DEST starts a new run from them",
+    )
     report.set_defaults(handler=_report)
     return parser
 

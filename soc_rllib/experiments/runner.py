@@ -9,10 +9,12 @@ retries or ``--resume``) continues from its last checkpoint, env-step counter
 included.
 
 A new run can carry over the complete trials of an earlier run of the same
-plan (``carry_from``: its directory, or the small files ``collect`` kept of
+plan (``carry_from``: its directory, or the small files ``report --copy-to`` kept of
 it): their params and results are copied under ``carried/`` and only the
 other trials run, so that work finished before a session or a cluster was
-lost is not repeated. Carry over only from a run of the same code.
+lost is not repeated. An Optuna search carries its ended points instead (every
+seed at its budget, or stopped by the scheduler): TPE starts from them and
+samples only the points left. Carry over only from a run of the same code.
 """
 
 from __future__ import annotations
@@ -23,11 +25,12 @@ import os
 import shutil
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, field
 from functools import partial
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from ray import tune
 
 from soc_rllib.algorithms.threads import set_learner_threads
@@ -96,13 +99,13 @@ def run_experiment(
         _check_storage(spec, experiment_dir, resume)
     except OSError as error:  # an unreachable bucket or a refused credential, before Ray starts
         raise SpecError(f"{spec.source}: storage {display(storage_path)}: {error}") from error
-    carried = _carried_runs(spec, Path(carry_from), resume) if carry_from is not None else []
+    carried = _carried(spec, Path(carry_from), resume) if carry_from is not None else Carried()
     if verbose:
         print(plan(spec), f"  results: {shown} (tensorboard --logdir {shown})", sep="\n", flush=True)
-        if carried:
-            print(f"  carried over from {carry_from}: {len(carried)} complete trial(s), not rerun", flush=True)
-    if len(carried) == len(spec.trials):  # nothing left to run: no Ray
-        _start_experiment_dir(spec, experiment_dir, carried)
+        if carried.runs:
+            print(f"  carried over from {carry_from}: {carried.describe(spec)}", flush=True)
+    if carried.trials_left(spec) == 0:  # nothing left to run: no Ray
+        _start_experiment_dir(spec, experiment_dir, carried.runs)
         return RunSummary(experiment_dir=_where(experiment_dir), num_errors=0, report=build_report(experiment_dir))
 
     import ray
@@ -114,9 +117,8 @@ def run_experiment(
     if resume:
         tuner = tune.Tuner.restore(experiment_dir, trainable, resume_unfinished=True, resume_errored=True)
     else:
-        _start_experiment_dir(spec, experiment_dir, carried)
-        skip = frozenset(run.trial_key for run in carried)
-        tuner = _new_tuner(spec, trainable, storage_path, verbose, skip=skip)
+        _start_experiment_dir(spec, experiment_dir, carried.runs)
+        tuner = _new_tuner(spec, trainable, storage_path, verbose, carried)
     results = tuner.fit()
     return RunSummary(
         experiment_dir=_where(experiment_dir), num_errors=len(results.errors), report=build_report(experiment_dir)
@@ -151,17 +153,33 @@ RESUME_SETTINGS = (
 """Run settings a resume must share with the start: Tune restores the stored ones, whatever the file says now."""
 
 
-def _first_difference(spec: ExperimentSpec, experiment_dir: str) -> str | None:
+def _first_difference(spec: ExperimentSpec, experiment_dir: str, *, more_samples: bool = False) -> str | None:
     """Where the directory's stored plan differs from the file's: a trial, or a run setting; None if nowhere.
 
-    Settings an older experiment directory did not store are not compared.
+    Settings an older experiment directory did not store are not compared. ``more_samples``: the search may
+    sample more (or fewer) points than the stored one; its space, objective and scheduler must still be the same.
     """
     stored = json.loads(read_text(join(experiment_dir, SPEC_FILE)))
     planned = {trial["trial_key"]: trial for trial in stored["trials"]}
     current = {trial.trial_key: trial.to_dict() for trial in spec.trials}
     changed = sorted(set(planned) ^ set(current)) or sorted(k for k in current if planned.get(k) != current[k])
     changed += [key for key in RESUME_SETTINGS if key in stored and stored[key] != getattr(spec, key)]
+    if "search" in stored and _search_document(stored["search"], more_samples) != _search_document(
+        _search_as_stored(spec), more_samples
+    ):
+        changed.append("search")
     return changed[0] if changed else None
+
+
+def _search_as_stored(spec: ExperimentSpec) -> dict[str, Any] | None:
+    """The spec's search as ``experiment_spec.json`` keeps it (JSON's lists for tuples)."""
+    return json.loads(json.dumps(asdict(spec.search))) if spec.search else None
+
+
+def _search_document(search: dict[str, Any] | None, more_samples: bool) -> dict[str, Any] | None:
+    if search is None or not more_samples:
+        return search
+    return {key: value for key, value in search.items() if key != "num_samples"}
 
 
 def _check_unchanged(spec: ExperimentSpec, experiment_dir: str) -> None:
@@ -174,21 +192,79 @@ def _check_unchanged(spec: ExperimentSpec, experiment_dir: str) -> None:
         )
 
 
-def _carried_runs(spec: ExperimentSpec, earlier: Path, resume: bool) -> list:
-    """The complete runs of an earlier run of the same plan, checked before Ray starts."""
+@dataclass(frozen=True)
+class Carried:
+    """What a new run keeps of an earlier one: its ended runs and, for an Optuna search, their points.
+
+    ``points`` are TPE's parameters (Tune's flattened ``search/KEY`` names) of the points whose every seed
+    ended, and ``objectives`` the mean over those seeds of each run's last objective: what Tune's
+    ``Repeater`` would have told the searcher had the points run in this experiment.
+    """
+
+    runs: list = field(default_factory=list)
+    points: list[dict[str, Any]] = field(default_factory=list)
+    objectives: list[float] = field(default_factory=list)
+
+    def points_left(self, spec: ExperimentSpec) -> int:
+        """How many more points a search samples: its ``num_samples`` less the carried ones."""
+        return max(0, spec.search.num_samples - len(self.points))
+
+    def trials_left(self, spec: ExperimentSpec) -> int:
+        if spec.search is None:
+            return len(spec.trials) - len(self.runs)
+        return self.points_left(spec) * len(spec.seeds)
+
+    def describe(self, spec: ExperimentSpec) -> str:
+        if spec.search is None:
+            return f"{len(self.runs)} complete trial(s), not rerun"
+        return (
+            f"{len(self.points)} ended point(s) on every seed ({len(self.runs)} trials), not rerun; "
+            f"TPE starts from them and samples {self.points_left(spec)} more"
+        )
+
+
+def _carried(spec: ExperimentSpec, earlier: Path, resume: bool) -> Carried:
+    """What carries over from an earlier run of the same plan, checked before Ray starts."""
     if resume:
         raise SpecError(f"{spec.source}: carry_from is for a new run; a resumed one keeps the trials it has")
-    if spec.search is not None:
-        raise SpecError(f"{spec.source}: a search samples its trials, so none carry over; carry_from is for grids")
+    if spec.search is not None and spec.search.algorithm != "optuna":
+        raise SpecError(
+            f"{spec.source}: a random search samples its trials afresh, so none carry over; "
+            "carry_from is for grids and Optuna searches"
+        )
     if not (earlier / SPEC_FILE).is_file():
         raise SpecError(f"{spec.source}: carry_from {earlier}: no {SPEC_FILE} there (not an experiment directory)")
-    difference = _first_difference(spec, str(earlier))
+    searched = spec.search is not None
+    if searched and json.loads((earlier / SPEC_FILE).read_text(encoding="utf-8")).get("search") is None:
+        raise SpecError(f"{spec.source}: carry_from {earlier} was not a search (or predates stored searches)")
+    difference = _first_difference(spec, str(earlier), more_samples=searched)
     if difference is not None:
         raise SpecError(
             f"{spec.source}: carry_from {earlier} planned other trials (first difference: {difference}); "
             "only the trials of the same plan carry over"
         )
-    return load_experiment(earlier).complete_runs()
+    experiment = load_experiment(earlier)
+    return _carried_points(spec, experiment.ended_runs()) if searched else Carried(experiment.complete_runs())
+
+
+def _carried_points(spec: ExperimentSpec, ended: list) -> Carried:
+    """The ended runs of the points that ended on every seed of the file, with each point's mean objective.
+
+    A point some seed of which did not end (an interrupted trial) is left out whole: TPE samples anew.
+    """
+    by_point: dict[str, dict[int, Any]] = {}
+    for run in ended:
+        sampled = json.loads((run.directory / PARAMS_FILE).read_text(encoding="utf-8"))["search"]
+        by_point.setdefault(json.dumps(sampled, sort_keys=True), {})[run.seed] = run
+    runs, points, objectives = [], [], []
+    for point, by_seed in by_point.items():
+        finite = [value for run in by_seed.values() if np.isfinite(value := run.last(spec.search.objective))]
+        if set(by_seed) != set(spec.seeds) or not finite:  # Repeater's nanmean; all NaN tells TPE nothing
+            continue
+        runs.extend(by_seed.values())
+        points.append({f"search/{key}": value for key, value in json.loads(point).items()})
+        objectives.append(float(np.mean(finite)))
+    return Carried(runs, points, objectives)
 
 
 def _start_experiment_dir(spec: ExperimentSpec, experiment_dir: str, carried: list) -> None:
@@ -219,6 +295,7 @@ def write_spec(spec: ExperimentSpec, experiment_dir: str) -> None:
         "eval_episodes": spec.eval_episodes,
         "eval_explore": spec.eval_explore,
         "eval_stop_at_return": spec.eval_stop_at_return,
+        "search": _search_as_stored(spec),
         "trials": [trial.to_dict() for trial in spec.trials],
     }
     write_text(join(experiment_dir, SPEC_FILE), json.dumps(document, indent=1))
@@ -235,7 +312,7 @@ class EvaluationLines(tune.Callback):
         )
 
 
-def _new_tuner(spec: ExperimentSpec, trainable, storage_path: str, verbose: int, skip: frozenset[str] = frozenset()):
+def _new_tuner(spec: ExperimentSpec, trainable, storage_path: str, verbose: int, carried: Carried):
     run_settings = {
         "budget_env_steps": spec.budget_env_steps,
         "eval_interval_env_steps": spec.eval_interval_env_steps,
@@ -259,7 +336,8 @@ def _new_tuner(spec: ExperimentSpec, trainable, storage_path: str, verbose: int,
         **spec.grid,
         **({} if optuna else {"seed": list(spec.seeds)}),
     }
-    if skip:
+    if carried.runs and not optuna:
+        skip = frozenset(run.trial_key for run in carried.runs)
         param_space = {**_grid_without(axes, skip, run_settings), "run": run_settings}
     else:
         param_space = {
@@ -285,8 +363,8 @@ def _new_tuner(spec: ExperimentSpec, trainable, storage_path: str, verbose: int,
         tune_config=tune.TuneConfig(
             metric=metric,
             mode=keys.BEST_MODE,
-            search_alg=_optuna_search(spec, metric) if optuna else None,
-            num_samples=(search.num_samples * (len(spec.seeds) if optuna else 1)) if search else 1,
+            search_alg=_optuna_search(spec, metric, carried) if optuna else None,
+            num_samples=carried.trials_left(spec) if optuna else search.num_samples if search else 1,
             scheduler=scheduler,
             max_concurrent_trials=spec.max_concurrent_trials,
             trial_dirname_creator=_trial_dirname,
@@ -324,13 +402,22 @@ def _point_value(key: str, config: dict[str, Any]) -> Any:
     return config[POINT_KEY][key]
 
 
-def _optuna_search(spec: ExperimentSpec, metric: str):
-    """Optuna's TPE (its sampler seeded with the file's first seed), each point repeated once per seed."""
+def _optuna_search(spec: ExperimentSpec, metric: str, carried: Carried):
+    """Optuna's TPE (its sampler seeded with the file's first seed), each point repeated once per seed.
+
+    Carried points enter the study as trials already evaluated, so that TPE models them before sampling.
+    """
     from optuna.samplers import TPESampler
     from ray.tune.search import Repeater
     from ray.tune.search.optuna import OptunaSearch
 
-    searcher = OptunaSearch(metric=metric, mode=keys.BEST_MODE, sampler=TPESampler(seed=spec.seeds[0]))
+    searcher = OptunaSearch(
+        metric=metric,
+        mode=keys.BEST_MODE,
+        sampler=TPESampler(seed=spec.seeds[0]),
+        points_to_evaluate=carried.points or None,
+        evaluated_rewards=carried.objectives or None,
+    )
     return Repeater(searcher, repeat=len(spec.seeds), set_index=True)
 
 

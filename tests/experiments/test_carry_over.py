@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import pickle
 from pathlib import Path
 
 import pytest
@@ -12,7 +13,7 @@ from tiny_experiment import tiny_experiment
 from soc_rllib.experiments import SpecError, load_spec, run_experiment
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.report import load_experiment
-from soc_rllib.experiments.runner import CARRIED_DIR, TUNER_STATE_FILE, _grid_without, write_spec
+from soc_rllib.experiments.runner import CARRIED_DIR, TUNER_STATE_FILE, _carried, _grid_without, write_spec
 from soc_rllib.experiments.trials import trial_key_of
 
 BUDGET = 2000
@@ -107,7 +108,7 @@ def test_carry_from_refuses_a_resume_a_search_and_a_directory_without_a_plan(tmp
         run_experiment(spec_path, storage=storage, resume=True, carry_from=earlier)
     search = PLAN + "search: {num_samples: 2, space: {lr: {loguniform: [0.0001, 0.001]}}}\n"
     spec_path.write_text(search.replace("name: carried", "name: searched"))
-    with pytest.raises(SpecError, match="a search samples its trials"):
+    with pytest.raises(SpecError, match="a random search samples its trials"):
         run_experiment(spec_path, storage=storage, carry_from=earlier)
 
 
@@ -121,3 +122,138 @@ def test_the_cli_passes_carry_from_and_reports_a_refusal(tmp_path, capsys):
     assert main(["tune", str(spec_path), "--storage", storage, "--carry-from", str(earlier), "--verbose", "0"]) == 0
     assert "1/1 planned trials complete" in capsys.readouterr().out
     assert (tmp_path / "results" / "carried" / CARRIED_DIR / "OC_seed0_earlier" / "result.json").is_file()
+
+
+def search_plan(samples: int, options: str = "[2, 3]") -> str:
+    """A tiny Optuna search of OC over lr and num_options, ``samples`` points on seeds 0 and 1."""
+    return tiny_experiment("searched", budget=BUDGET) + (
+        f"search:\n  algorithm: optuna\n  objective: auc_to_date\n  num_samples: {samples}\n"
+        f"  space: {{lr: {{loguniform: [0.0001, 0.001]}}, num_options: {{choice: {options}}}}}\n"
+    )
+
+
+def earlier_search(tmp_path: Path, samples: int, runs: list[tuple[dict, int, int, float, bool]]) -> tuple[Path, Path]:
+    """An Optuna search's collected copy; each run is (sampled point, seed, env steps reached, last AUC, done)."""
+    spec_path = tmp_path / "searched.yaml"
+    spec_path.write_text(search_plan(samples))
+    spec = load_spec(spec_path)
+    earlier = tmp_path / "committed" / spec.name
+    write_spec(spec, str(earlier))
+    for number, (point, seed, env_steps, auc, done) in enumerate(runs):
+        trial = earlier / "trials" / f"OC_seed{seed}_{number:05d}"
+        trial.mkdir(parents=True)
+        params = {"algorithm": "OC", "environment": "MiniGrid-Empty-5x5-v0", "search": point}
+        params |= {"run": {"grid_keys": [], "seeds": [0, 1]}, "__trial_index__": [0, 1].index(seed)}
+        (trial / "params.json").write_text(json.dumps(params))
+        steps = range(1000, env_steps + 1, 1000)
+        lines = [{keys.ENV_STEPS: s, keys.EVAL_RETURN: 0.5, keys.AUC_TO_DATE: auc * s / env_steps} for s in steps]
+        lines[-1]["done"] = done
+        (trial / "result.json").write_text("".join(json.dumps(line) + "\n" for line in lines))
+    return spec_path, earlier
+
+
+POINT_A, POINT_B, POINT_C = (
+    {"lr": 0.0002, "num_options": 2},
+    {"lr": 0.0005, "num_options": 3},
+    {"lr": 0.0009, "num_options": 2},
+)
+
+
+def test_an_optuna_search_carries_the_points_that_ended_on_every_seed(tmp_path):
+    spec_path, earlier = earlier_search(
+        tmp_path,
+        samples=3,
+        runs=[
+            (POINT_A, 0, BUDGET, 0.4, False),  # at its budget
+            (POINT_A, 1, BUDGET // 2, 0.1, True),  # stopped by ASHA: Tune marked its last result done
+            (POINT_B, 0, BUDGET, 0.9, False),
+            (POINT_B, 1, BUDGET // 2, 0.8, False),  # interrupted: the point did not end
+            (POINT_C, 0, BUDGET, 0.7, False),  # its seed 1 never ran
+        ],
+    )
+    spec_path.write_text(search_plan(4))  # a search carried on may sample more points
+    carried = _carried(load_spec(spec_path), earlier, resume=False)
+
+    assert carried.points == [{"search/lr": 0.0002, "search/num_options": 2}]
+    assert carried.objectives == pytest.approx([0.25]), "the mean over the seeds of each run's last AUC"
+    assert sorted(run.seed for run in carried.runs) == [0, 1]
+    assert carried.trials_left(load_spec(spec_path)) == 3 * 2, "three points left, each on both seeds"
+
+
+def test_carrying_a_search_refuses_another_space_and_a_grid(tmp_path):
+    spec_path, earlier = earlier_search(tmp_path, samples=2, runs=[(POINT_A, 0, BUDGET, 0.4, False)])
+    spec_path.write_text(search_plan(2, options="[2, 4]"))
+    with pytest.raises(SpecError, match="first difference: search"):
+        run_experiment(spec_path, storage=tmp_path / "results", carry_from=earlier)
+    (tmp_path / "grid").mkdir()
+    _, grid = earlier_run(tmp_path / "grid", PLAN.replace("name: carried", "name: searched"), {0: BUDGET})
+    spec_path.write_text(search_plan(2))
+    with pytest.raises(SpecError, match="was not a search"):
+        run_experiment(spec_path, storage=tmp_path / "results", carry_from=grid)
+    assert not (tmp_path / "results").exists(), "refused before anything was written"
+
+
+def test_a_carried_search_samples_only_the_points_left_and_tpe_starts_from_the_carried(ray_session, tmp_path):
+    spec_path, earlier = earlier_search(
+        tmp_path,
+        samples=2,
+        runs=[(point, seed, BUDGET, auc, False) for point, auc in ((POINT_A, 0.2), (POINT_B, 0.6)) for seed in (0, 1)],
+    )
+    spec_path.write_text(search_plan(3))
+    storage = tmp_path / "results"
+    summary = run_experiment(spec_path, storage=storage, carry_from=earlier, verbose=0)
+
+    assert summary.num_errors == 0
+    experiment_dir = storage / "searched"
+    assert len(list((experiment_dir / CARRIED_DIR).iterdir())) == 4
+    ran = [json.loads(path.read_text()) for path in experiment_dir.glob("OC_*/params.json")]
+    assert sorted(params["__trial_index__"] for params in ran) == [0, 1], "one new point, on both seeds"
+    assert len({json.dumps(params["search"], sort_keys=True) for params in ran}) == 1
+    rows = [group for group in summary.report.groups if group.runs]
+    assert len(rows) == 3 and all(len(group.complete) == 2 for group in rows)
+    (state,) = experiment_dir.glob("searcher-state-*.pkl")
+    study = pickle.loads(state.read_bytes())["_ot_study"]  # the Repeater saves its OptunaSearch's attributes
+    values = [trial.value for trial in study.trials]
+    assert len(values) == 3, "the two carried points and the new one"
+    assert values[:2] == pytest.approx([0.2, 0.6]), "TPE's study starts with the carried points, already evaluated"
+
+
+def test_tune_marks_the_last_result_of_a_trial_asha_stopped_done(ray_session, tmp_path):
+    """What ``ended_runs`` reads to tell a trial ASHA stopped from one that was interrupted."""
+    from ray import tune
+    from ray.tune.schedulers import ASHAScheduler
+
+    def _rising(config):  # local, so that the trial processes get it by value; the later trials rise slower
+        for step in range(1, 6):
+            tune.report({"env_steps": step * 1000, "auc_to_date": config["slope"] * step})
+
+    scheduler = ASHAScheduler(time_attr=keys.ENV_STEPS, max_t=5000, grace_period=1000, reduction_factor=2)
+    tuner = tune.Tuner(
+        _rising,
+        param_space={"slope": tune.grid_search([0.4, 0.3, 0.2, 0.1])},
+        tune_config=tune.TuneConfig(metric=keys.AUC_TO_DATE, mode="max", scheduler=scheduler, max_concurrent_trials=1),
+        run_config=tune.RunConfig(name="asha", storage_path=str(tmp_path), verbose=0),
+    )
+    tuner.fit()
+    last = [json.loads(path.read_text().splitlines()[-1]) for path in (tmp_path / "asha").glob("*/result.json")]
+    stopped = [line for line in last if line[keys.ENV_STEPS] < 5000]
+    assert stopped, "ASHA stopped the weaker trials before the end"
+    assert all(line["done"] is True for line in stopped)
+
+
+def test_report_copy_to_keeps_what_a_search_carries_over(tmp_path, capsys):
+    from soc_rllib.cli import main
+
+    runs = [(POINT_A, seed, BUDGET, 0.3, False) for seed in (0, 1)] + [(POINT_B, 0, BUDGET // 2, 0.5, True)]
+    spec_path, earlier = earlier_search(tmp_path, samples=2, runs=runs)
+    copy = tmp_path / "kept"
+    assert main(["report", str(earlier), "--copy-to", str(copy)]) == 0
+    assert f"copied to {copy}" in capsys.readouterr().out
+    assert not list(copy.rglob("checkpoint_*"))
+    from_copy, from_original = (
+        _carried(load_spec(spec_path), copy, False),
+        _carried(load_spec(spec_path), earlier, False),
+    )
+    assert from_copy.points == from_original.points == [{"search/lr": 0.0002, "search/num_options": 2}]
+    assert main(["report", "s3://bucket/searched", "--copy-to", str(copy)]) == 2
+    assert "copies a local experiment directory" in capsys.readouterr().err

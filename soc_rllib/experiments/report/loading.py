@@ -133,6 +133,17 @@ class Experiment:
             or (target is not None and run.eval_return.size and float(np.nanmax(run.eval_return)) >= target)
         ]
 
+    def ended_runs(self) -> list[TrialRun]:
+        """The complete runs and those a scheduler (ASHA) stopped: Tune marks the last result of those ``done``.
+
+        What an Optuna search carries over: a stopped trial's last objective is what its searcher learnt from.
+        """
+        complete = self.complete_runs()
+        kept = {id(run) for run in complete}
+        return complete + [
+            run for run in self.runs if id(run) not in kept and run.records and run.records[-1].get("done") is True
+        ]
+
     def where(self, path: Path) -> str:
         """``path`` (below ``directory``) as the user reaches it: in ``location`` when there is one."""
         return storage.join(self.location, path.relative_to(self.directory).as_posix()) if self.location else str(path)
