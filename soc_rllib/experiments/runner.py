@@ -403,9 +403,11 @@ def _point_value(key: str, config: dict[str, Any]) -> Any:
 
 
 def _optuna_search(spec: ExperimentSpec, metric: str, carried: Carried):
-    """Optuna's TPE (its sampler seeded with the file's first seed), each point repeated once per seed.
+    """Optuna's TPE, each point repeated once per seed.
 
-    Carried points enter the study as trials already evaluated, so that TPE models them before sampling.
+    Carried points enter the study as trials already evaluated, so that TPE models them before sampling. The
+    sampler is seeded with the file's first seed plus the number of carried points: seeded as at the start, a
+    continuation still in TPE's random start-up would draw again the points its start drew.
     """
     from optuna.samplers import TPESampler
     from ray.tune.search import Repeater
@@ -414,7 +416,7 @@ def _optuna_search(spec: ExperimentSpec, metric: str, carried: Carried):
     searcher = OptunaSearch(
         metric=metric,
         mode=keys.BEST_MODE,
-        sampler=TPESampler(seed=spec.seeds[0]),
+        sampler=TPESampler(seed=spec.seeds[0] + len(carried.points)),
         points_to_evaluate=carried.points or None,
         evaluated_rewards=carried.objectives or None,
     )

@@ -257,3 +257,21 @@ def test_report_copy_to_keeps_what_a_search_carries_over(tmp_path, capsys):
     assert from_copy.points == from_original.points == [{"search/lr": 0.0002, "search/num_options": 2}]
     assert main(["report", "s3://bucket/searched", "--copy-to", str(copy)]) == 2
     assert "copies a local experiment directory" in capsys.readouterr().err
+
+
+def test_a_continued_search_does_not_draw_its_start_s_points_again(tmp_path):
+    from soc_rllib.experiments.runner import Carried, _distribution, _optuna_search
+
+    spec_path, _ = earlier_search(tmp_path, samples=3, runs=[])
+    spec = load_spec(spec_path)
+    space = {"search": {key: _distribution(dist) for key, dist in spec.search.space.items()}}
+
+    def first_points(carried: Carried, count: int) -> list[dict]:
+        searcher = _optuna_search(spec, keys.AUC_TO_DATE, carried)
+        searcher.set_search_properties(keys.AUC_TO_DATE, keys.BEST_MODE, space)
+        return [searcher.suggest(f"trial_{n}")["search"] for n in range(0, count * len(spec.seeds), len(spec.seeds))]
+
+    start = first_points(Carried(), 2)
+    assert first_points(Carried(), 2) == start, "a fresh search is reproducible"
+    continued = Carried(points=[{f"search/{key}": value for key, value in start[0].items()}], objectives=[0.5])
+    assert first_points(continued, 1)[0] not in start
