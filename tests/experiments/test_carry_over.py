@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 from ray.tune.search.variant_generator import generate_variants
-from tiny_experiment import tiny_experiment
+from tiny_experiment import collected_search, search_plan, tiny_experiment
 
 from soc_rllib.experiments import SpecError, load_spec, run_experiment
 from soc_rllib.experiments import result_keys as keys
@@ -124,34 +124,6 @@ def test_the_cli_passes_carry_from_and_reports_a_refusal(tmp_path, capsys):
     assert (tmp_path / "results" / "carried" / CARRIED_DIR / "OC_seed0_earlier" / "result.json").is_file()
 
 
-def search_plan(samples: int, options: str = "[2, 3]") -> str:
-    """A tiny Optuna search of OC over lr and num_options, ``samples`` points on seeds 0 and 1."""
-    return tiny_experiment("searched", budget=BUDGET) + (
-        f"search:\n  algorithm: optuna\n  objective: auc_to_date\n  num_samples: {samples}\n"
-        f"  space: {{lr: {{loguniform: [0.0001, 0.001]}}, num_options: {{choice: {options}}}}}\n"
-    )
-
-
-def earlier_search(tmp_path: Path, samples: int, runs: list[tuple[dict, int, int, float, bool]]) -> tuple[Path, Path]:
-    """An Optuna search's collected copy; each run is (sampled point, seed, env steps reached, last AUC, done)."""
-    spec_path = tmp_path / "searched.yaml"
-    spec_path.write_text(search_plan(samples))
-    spec = load_spec(spec_path)
-    earlier = tmp_path / "committed" / spec.name
-    write_spec(spec, str(earlier))
-    for number, (point, seed, env_steps, auc, done) in enumerate(runs):
-        trial = earlier / "trials" / f"OC_seed{seed}_{number:05d}"
-        trial.mkdir(parents=True)
-        params = {"algorithm": "OC", "environment": "MiniGrid-Empty-5x5-v0", "search": point}
-        params |= {"run": {"grid_keys": [], "seeds": [0, 1]}, "__trial_index__": [0, 1].index(seed)}
-        (trial / "params.json").write_text(json.dumps(params))
-        steps = range(1000, env_steps + 1, 1000)
-        lines = [{keys.ENV_STEPS: s, keys.EVAL_RETURN: 0.5, keys.AUC_TO_DATE: auc * s / env_steps} for s in steps]
-        lines[-1]["done"] = done
-        (trial / "result.json").write_text("".join(json.dumps(line) + "\n" for line in lines))
-    return spec_path, earlier
-
-
 POINT_A, POINT_B, POINT_C = (
     {"lr": 0.0002, "num_options": 2},
     {"lr": 0.0005, "num_options": 3},
@@ -160,7 +132,7 @@ POINT_A, POINT_B, POINT_C = (
 
 
 def test_an_optuna_search_carries_the_points_that_ended_on_every_seed(tmp_path):
-    spec_path, earlier = earlier_search(
+    spec_path, earlier = collected_search(
         tmp_path,
         samples=3,
         runs=[
@@ -181,7 +153,7 @@ def test_an_optuna_search_carries_the_points_that_ended_on_every_seed(tmp_path):
 
 
 def test_carrying_a_search_refuses_another_space_and_a_grid(tmp_path):
-    spec_path, earlier = earlier_search(tmp_path, samples=2, runs=[(POINT_A, 0, BUDGET, 0.4, False)])
+    spec_path, earlier = collected_search(tmp_path, samples=2, runs=[(POINT_A, 0, BUDGET, 0.4, False)])
     spec_path.write_text(search_plan(2, options="[2, 4]"))
     with pytest.raises(SpecError, match="first difference: search"):
         run_experiment(spec_path, storage=tmp_path / "results", carry_from=earlier)
@@ -194,7 +166,7 @@ def test_carrying_a_search_refuses_another_space_and_a_grid(tmp_path):
 
 
 def test_a_carried_search_samples_only_the_points_left_and_tpe_starts_from_the_carried(ray_session, tmp_path):
-    spec_path, earlier = earlier_search(
+    spec_path, earlier = collected_search(
         tmp_path,
         samples=2,
         runs=[(point, seed, BUDGET, auc, False) for point, auc in ((POINT_A, 0.2), (POINT_B, 0.6)) for seed in (0, 1)],
@@ -245,7 +217,7 @@ def test_report_copy_to_keeps_what_a_search_carries_over(tmp_path, capsys):
     from soc_rllib.cli import main
 
     runs = [(POINT_A, seed, BUDGET, 0.3, False) for seed in (0, 1)] + [(POINT_B, 0, BUDGET // 2, 0.5, True)]
-    spec_path, earlier = earlier_search(tmp_path, samples=2, runs=runs)
+    spec_path, earlier = collected_search(tmp_path, samples=2, runs=runs)
     copy = tmp_path / "kept"
     assert main(["report", str(earlier), "--copy-to", str(copy)]) == 0
     assert f"copied to {copy}" in capsys.readouterr().out
@@ -262,7 +234,7 @@ def test_report_copy_to_keeps_what_a_search_carries_over(tmp_path, capsys):
 def test_a_continued_search_does_not_draw_its_start_s_points_again(tmp_path):
     from soc_rllib.experiments.runner import Carried, _distribution, _optuna_search
 
-    spec_path, _ = earlier_search(tmp_path, samples=3, runs=[])
+    spec_path, _ = collected_search(tmp_path, samples=3, runs=[])
     spec = load_spec(spec_path)
     space = {"search": {key: _distribution(dist) for key, dist in spec.search.space.items()}}
 
