@@ -8,10 +8,13 @@ experiment keeps busy (trials at once x CPUs per trial) against those two:
 two one-CPU trials at once take about as long as one two-CPU trial after the
 other. It counts training only (not evaluation or checkpoints) and holds for
 that machine: another machine, environment or replay ratio gives another time.
+A search with ASHA also gets the share of the budget its trials train on if
+ASHA cuts as it aims to.
 """
 
 from __future__ import annotations
 
+import itertools
 import os
 from collections.abc import Mapping
 
@@ -83,6 +86,30 @@ def estimated_seconds(spec: ExperimentSpec, at_once: int, cpus_per_trial: float)
     return samples * serial * MEASURED_CPUS / (at_once * cpus_per_trial)
 
 
+def asha_rungs(grace_period: int, reduction_factor: float, budget: int) -> list[int]:
+    """The env steps at which ASHA judges a trial: the grace period times each power of the factor, below the budget.
+
+    As Ray's ``ASHAScheduler`` lays them (one bracket): a rung at the budget itself stops nothing.
+    """
+    rungs, rung = [], float(grace_period)
+    while rung < budget:
+        rungs.append(int(rung))
+        rung *= reduction_factor
+    return rungs
+
+
+def asha_share(grace_period: int, reduction_factor: float, budget: int) -> float:
+    """The share of the budget a trial trains on average if ASHA lets one in ``reduction_factor`` past each rung.
+
+    What ASHA aims at; the first trials of a search, with no others at their rungs yet, go further.
+    """
+    bounds = [0, *asha_rungs(grace_period, reduction_factor, budget), budget]
+    trained = sum(
+        (end - start) / reduction_factor**passed for passed, (start, end) in enumerate(itertools.pairwise(bounds))
+    )
+    return trained / budget
+
+
 def format_duration(seconds: float) -> str:
     """``42 s``, ``17 min``, ``3 h 05 min``: the precision an estimate deserves."""
     if seconds < 60:
@@ -149,11 +176,21 @@ def plan(spec: ExperimentSpec, cpus: int | None = None) -> str:
             f"{name} {MEASURED_ENV_STEPS_PER_S[THROUGHPUT_ROW[name]]:g}"
             for name in dict.fromkeys(trial.algorithm_name for trial in spec.trials)
         )
+        seconds = estimated_seconds(spec, at_once, per_trial)
         lines.append(
-            f"  estimated wall-clock: {format_duration(estimated_seconds(spec, at_once, per_trial))} of training "
+            f"  estimated wall-clock: {format_duration(seconds)} of training "
             f"(an estimate for the two-core machine of {THROUGHPUT_SOURCE}: {rates} env steps/s on "
             "MiniGrid-DoorKey-6x6; evaluation and checkpoints not counted)"
         )
+        if spec.search and spec.search.scheduler == "asha":
+            grace = spec.search.grace_period_env_steps or spec.eval_interval_env_steps
+            factor, budget = spec.search.reduction_factor, spec.budget_env_steps
+            share = asha_share(grace, factor, budget)
+            rungs = ", ".join(f"{rung:,}" for rung in asha_rungs(grace, factor, budget))
+            lines.append(
+                f"    with ASHA passing 1 in {factor:g} at each rung ({rungs} env steps): {share:.0%} of the env "
+                f"steps, about {format_duration(seconds * share)}"
+            )
     else:
         lines.append(
             f"  estimated wall-clock: none: a trial needs {per_trial:g} CPUs and this machine has {cpus}, "

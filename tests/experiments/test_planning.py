@@ -13,6 +13,8 @@ from soc_rllib.experiments.planning import (
     MEASURED_ENV_STEPS_PER_S,
     THROUGHPUT_ROW,
     THROUGHPUT_SOURCE,
+    asha_rungs,
+    asha_share,
     estimated_seconds,
     format_duration,
     trials_at_once,
@@ -76,3 +78,21 @@ def test_the_throughput_table_is_the_measured_file():
 @pytest.mark.parametrize(("seconds", "text"), [(42.4, "42 s"), (1000, "17 min"), (11_100, "3 h 05 min")])
 def test_durations_are_rounded_as_an_estimate_deserves(seconds, text):
     assert format_duration(seconds) == text
+
+
+def test_asha_rungs_and_the_share_of_the_budget_a_trial_trains_on_average():
+    assert asha_rungs(50_000, 3, 300_000) == [50_000, 150_000]
+    assert asha_rungs(10_000, 2, 40_000) == [10_000, 20_000]  # a rung at the budget stops nothing
+    # All trials train to 50k, a third on to 150k, a ninth on to 300k: (50k + 100k/3 + 150k/9) / 300k.
+    assert asha_share(50_000, 3, 300_000) == pytest.approx((50_000 + 100_000 / 3 + 150_000 / 9) / 300_000)
+    assert asha_share(300_000, 3, 300_000) == 1.0
+
+
+def test_a_search_with_asha_gets_its_share_of_the_estimate():
+    search = {"num_samples": 4, "space": {"lr": {"loguniform": [0.0001, 0.001]}}}
+    full = plan(spec(search=search), cpus=2)
+    asha = {**search, "scheduler": {"type": "asha", "grace_period_env_steps": 12_600, "reduction_factor": 2}}
+    text = plan(spec(search=asha), cpus=2)
+    share = asha_share(12_600, 2, 50_400)
+    assert f"with ASHA passing 1 in 2 at each rung (12,600, 25,200 env steps): {share:.0%} of the env steps" in text
+    assert "with ASHA" not in full
