@@ -72,6 +72,7 @@ def _mapping_argument(flag: str, text: str | None) -> dict | None:
 def _tune(args: argparse.Namespace) -> int:
     """Runs (or, with --dry-run, plans) an experiment file; errors in the file stop it before Ray starts."""
     from soc_rllib.experiments import SpecError, load_spec, plan, run_experiment
+    from soc_rllib.experiments.runner import carry_over
 
     # Ray's workers on this machine import from the working directory; so does this process, so that an
     # environment's `modules` from the user's project import here as they will there.
@@ -79,7 +80,10 @@ def _tune(args: argparse.Namespace) -> int:
         sys.path.insert(0, os.getcwd())
     try:
         if args.dry_run:
-            print(plan(load_spec(args.file, smoke=args.smoke)))
+            spec = load_spec(args.file, smoke=args.smoke)
+            print(plan(spec))
+            if args.carry_from is not None:
+                print(f"  carried over from {args.carry_from}: {carry_over(spec, args.carry_from).describe(spec)}")
             return 0
         summary = run_experiment(
             args.file,

@@ -99,7 +99,7 @@ def run_experiment(
         _check_storage(spec, experiment_dir, resume)
     except OSError as error:  # an unreachable bucket or a refused credential, before Ray starts
         raise SpecError(f"{spec.source}: storage {display(storage_path)}: {error}") from error
-    carried = _carried(spec, Path(carry_from), resume) if carry_from is not None else Carried()
+    carried = carry_over(spec, carry_from, resume) if carry_from is not None else Carried()
     if verbose:
         print(plan(spec), f"  results: {shown} (tensorboard --logdir {shown})", sep="\n", flush=True)
         if carried.runs:
@@ -223,8 +223,9 @@ class Carried:
         )
 
 
-def _carried(spec: ExperimentSpec, earlier: Path, resume: bool) -> Carried:
-    """What carries over from an earlier run of the same plan, checked before Ray starts."""
+def carry_over(spec: ExperimentSpec, carry_from: str | Path, resume: bool = False) -> Carried:
+    """What carries over from ``carry_from``, an earlier run of the same plan, checked before Ray starts."""
+    earlier = Path(carry_from)
     if resume:
         raise SpecError(f"{spec.source}: carry_from is for a new run; a resumed one keeps the trials it has")
     if spec.search is not None and spec.search.algorithm != "optuna":

@@ -13,7 +13,7 @@ from tiny_experiment import collected_search, search_plan, tiny_experiment
 from soc_rllib.experiments import SpecError, load_spec, run_experiment
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.report import load_experiment
-from soc_rllib.experiments.runner import CARRIED_DIR, TUNER_STATE_FILE, _carried, _grid_without, write_spec
+from soc_rllib.experiments.runner import CARRIED_DIR, TUNER_STATE_FILE, _grid_without, carry_over, write_spec
 from soc_rllib.experiments.trials import trial_key_of
 
 BUDGET = 2000
@@ -144,7 +144,7 @@ def test_an_optuna_search_carries_the_points_that_ended_on_every_seed(tmp_path):
         ],
     )
     spec_path.write_text(search_plan(4))  # a search carried on may sample more points
-    carried = _carried(load_spec(spec_path), earlier, resume=False)
+    carried = carry_over(load_spec(spec_path), earlier, resume=False)
 
     assert carried.points == [{"search/lr": 0.0002, "search/num_options": 2}]
     assert carried.objectives == pytest.approx([0.25]), "the mean over the seeds of each run's last AUC"
@@ -165,7 +165,7 @@ def test_carrying_a_search_refuses_another_space_and_a_grid(tmp_path):
     assert not (tmp_path / "results").exists(), "refused before anything was written"
 
 
-def test_a_carried_search_samples_only_the_points_left_and_tpe_starts_from_the_carried(ray_session, tmp_path):
+def test_a_carried_search_samples_only_the_points_left_and_tpe_starts_from_thecarry_over(ray_session, tmp_path):
     spec_path, earlier = collected_search(
         tmp_path,
         samples=2,
@@ -223,8 +223,8 @@ def test_report_copy_to_keeps_what_a_search_carries_over(tmp_path, capsys):
     assert f"copied to {copy}" in capsys.readouterr().out
     assert not list(copy.rglob("checkpoint_*"))
     from_copy, from_original = (
-        _carried(load_spec(spec_path), copy, False),
-        _carried(load_spec(spec_path), earlier, False),
+        carry_over(load_spec(spec_path), copy, False),
+        carry_over(load_spec(spec_path), earlier, False),
     )
     assert from_copy.points == from_original.points == [{"search/lr": 0.0002, "search/num_options": 2}]
     assert main(["report", "s3://bucket/searched", "--copy-to", str(copy)]) == 2
@@ -247,3 +247,17 @@ def test_a_continued_search_does_not_draw_its_start_s_points_again(tmp_path):
     assert first_points(Carried(), 2) == start, "a fresh search is reproducible"
     continued = Carried(points=[{f"search/{key}": value for key, value in start[0].items()}], objectives=[0.5])
     assert first_points(continued, 1)[0] not in start
+
+
+def test_a_dry_run_says_what_would_carry_over_and_starts_nothing(tmp_path, capsys):
+    from soc_rllib.cli import main
+
+    runs = [(POINT_A, seed, BUDGET, 0.3, False) for seed in (0, 1)]
+    spec_path, earlier = collected_search(tmp_path, samples=3, runs=runs)
+    assert main(["tune", str(spec_path), "--dry-run", "--carry-from", str(earlier)]) == 0
+    out = capsys.readouterr().out
+    assert "1 ended point(s) on every seed (2 trials), not rerun; TPE starts from them and samples 2 more" in out
+    assert not (tmp_path / "results").exists()
+    spec_path.write_text(search_plan(3, options="[2, 4]"))
+    assert main(["tune", str(spec_path), "--dry-run", "--carry-from", str(earlier)]) == 2
+    assert "first difference: search" in capsys.readouterr().err
