@@ -13,7 +13,8 @@ the mean is unbiased. Extra episodes of fast envs are sampled and dropped.
 
 :func:`unbiased_episode_evaluation` is the algorithm's ``custom_evaluation_function``;
 RLlib's own episode metrics (``episode_return_mean``, ``episode_len_mean``, ...)
-are then computed over exactly the counted episodes.
+are then computed over exactly the counted episodes. :func:`counted_evaluation`
+sets it up on any config, for ``algo.evaluate()`` in a script of one's own.
 """
 
 from __future__ import annotations
@@ -93,3 +94,20 @@ def unbiased_episode_evaluation(algorithm, eval_env_runner_group) -> tuple[dict,
     env_steps = int(results[NUM_ENV_STEPS_SAMPLED].peek())
     algorithm.metrics.aggregate([results], key=(EVALUATION_RESULTS, ENV_RUNNER_RESULTS))
     return {}, env_steps, env_steps
+
+
+def counted_evaluation(config, episodes: int, *, explore: bool = True, interval: int = 1):
+    """``config.evaluation(...)`` over ``episodes`` counted episodes: what every experiment trial evaluates with.
+
+    ``interval``: RLlib's ``evaluation_interval`` (train() calls between evaluations); ``algo.evaluate()``
+    works whatever it is. ``explore=True`` samples actions (and SOC's options and beta) as in training;
+    False acts greedily. The evaluation runs on the local evaluation EnvRunner. Returns ``config``.
+    """
+    return config.evaluation(
+        evaluation_interval=interval,
+        evaluation_duration=episodes,
+        evaluation_duration_unit="episodes",
+        evaluation_num_env_runners=0,
+        custom_evaluation_function=unbiased_episode_evaluation,
+        evaluation_config={"explore": explore, "callbacks_on_episode_end": record_episode_end},
+    )

@@ -8,7 +8,7 @@ from typing import Any
 from soc_rllib.algorithms.soc.soc import SOCConfig
 from soc_rllib.envs import register_user_env
 from soc_rllib.experiments.algorithm_registry import ALGORITHMS
-from soc_rllib.experiments.evaluation import record_episode_end, unbiased_episode_evaluation
+from soc_rllib.experiments.evaluation import counted_evaluation
 from soc_rllib.experiments.trials import Trial
 
 EVALUATE_ONLY_WHEN_ASKED = 10**9
@@ -37,15 +37,6 @@ def build_algorithm_config(
     config.debugging(seed=trial.seed)
     # A crashed EnvRunner is replaced; a crashed trial is retried by Tune from its checkpoint.
     config.fault_tolerance(restart_failed_env_runners=True)
-    # A non-zero interval is what makes RLlib build the (local) evaluation EnvRunner.
-    config.evaluation(
-        evaluation_interval=EVALUATE_ONLY_WHEN_ASKED,
-        evaluation_duration=eval_episodes,
-        evaluation_duration_unit="episodes",
-        evaluation_num_env_runners=0,
-        # Each env's first episodes count, not the first to end (those over-represent short, successful ones).
-        custom_evaluation_function=unbiased_episode_evaluation,
-        # explore=True samples actions (and SOC's options and beta) as in training; False acts greedily.
-        evaluation_config={"explore": eval_explore, "callbacks_on_episode_end": record_episode_end},
-    )
-    return config
+    # Each env's first episodes count, not the first to end (those over-represent short, successful ones). A
+    # non-zero interval is what makes RLlib build the (local) evaluation EnvRunner.
+    return counted_evaluation(config, eval_episodes, explore=eval_explore, interval=EVALUATE_ONLY_WHEN_ASKED)

@@ -10,7 +10,12 @@ import pytest
 from ray.rllib.algorithms.ppo import PPOConfig
 from ray.tune.registry import register_env
 
-from soc_rllib.experiments.evaluation import episode_quotas, record_episode_end, unbiased_episode_evaluation
+from soc_rllib.experiments.evaluation import (
+    counted_evaluation,
+    episode_quotas,
+    record_episode_end,
+    unbiased_episode_evaluation,
+)
 from soc_rllib.experiments.trial_config import build_algorithm_config
 from soc_rllib.experiments.trials import Trial
 
@@ -42,20 +47,19 @@ class FastOrSlowEnv(gym.Env):
 def fast_or_slow_algo(counted: bool, callback: bool = True):
     FastOrSlowEnv.created = itertools.count()  # each EnvRunner builds its NUM_ENVS sub-envs in index order
     register_env("FastOrSlow-v0", lambda _: FastOrSlowEnv())
-    extra = {"custom_evaluation_function": unbiased_episode_evaluation} if counted else {}
-    config = (
-        PPOConfig()
-        .environment("FastOrSlow-v0")
-        .env_runners(num_env_runners=0, num_envs_per_env_runner=NUM_ENVS)
-        .evaluation(
+    config = PPOConfig().environment("FastOrSlow-v0").env_runners(num_env_runners=0, num_envs_per_env_runner=NUM_ENVS)
+    if callback:
+        counted_evaluation(config, 20, interval=10**9)
+    else:  # the counted evaluation without the callback it needs
+        config.evaluation(
             evaluation_interval=10**9,
             evaluation_duration=20,
             evaluation_duration_unit="episodes",
             evaluation_num_env_runners=0,
-            evaluation_config={"callbacks_on_episode_end": record_episode_end} if callback else {},
-            **extra,
+            custom_evaluation_function=unbiased_episode_evaluation,
         )
-    )
+    if not counted:  # RLlib's own: the first episodes to end
+        config.evaluation(custom_evaluation_function=None)
     return config.build_algo()
 
 
