@@ -11,7 +11,7 @@ first:
 
 A point's objective is the mean over its seeds of each run's last reported
 objective, what TPE learnt from (Tune's ``Repeater``); a point some seed of
-which has not ended (interrupted) is listed but not ranked. A run ends at its
+which has not ended (running, or interrupted) is listed but not ranked. A run ends at its
 budget, at ``stop_at_return`` or where ASHA stopped it, so objectives of points
 stopped at different rungs are AUCs over different spans: a ranking of what
 TPE saw, not of what each point would reach. Importance is Optuna's PED-ANOVA
@@ -89,7 +89,7 @@ def search_points(experiment_dir: Path) -> tuple[list[Point], dict[str, Any]]:
 def how_it_ended(run: TrialRun, ended: bool, budget: float) -> str:
     reached = run.last_env_steps
     if not ended:
-        return f"interrupted at {reached / 1000:.0f}k"
+        return f"not ended at {reached / 1000:.0f}k"
     return "budget" if reached >= budget else f"stopped at {reached / 1000:.0f}k"
 
 

@@ -38,7 +38,7 @@ def test_points_are_ranked_by_the_mean_of_their_seeds_last_objective_and_unended
     text, _, _ = search_table.search_table(directory, target=0.8)
     rows = [line for line in text.splitlines() if line.startswith("| ") and not line.startswith("| rank")]
     assert rows[0].startswith("| 1 | 0.800 | budget, 0.90, 2k | stopped at 1k, 0.70, — | 0.0009 | 3 |")
-    assert rows[-1].startswith("| — | 0.575 | budget, 0.20, — | interrupted at 1k, 0.95, 1k |")
+    assert rows[-1].startswith("| — | 0.575 | budget, 0.20, — | not ended at 1k, 0.95, 1k |")
     assert "4 of 6 points ended on every seed (0, 1); 1 not" in text
 
 
