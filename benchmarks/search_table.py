@@ -32,7 +32,7 @@ import numpy as np
 
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.metrics import first_at_or_above
-from soc_rllib.experiments.report import PARAMS_FILE, SPEC_FILE, TrialRun, load_experiment
+from soc_rllib.experiments.report import SPEC_FILE, TrialRun, load_experiment, mean_of_last, runs_by_point
 from soc_rllib.experiments.trials import short
 
 MIN_POINTS_FOR_IMPORTANCE = 4
@@ -59,9 +59,7 @@ class Point:
 
     @property
     def objective(self) -> float:
-        values = [run.last(self.objective_key) for run in self.runs.values()]
-        finite = [value for value in values if math.isfinite(value)]
-        return float(np.mean(finite)) if finite else math.nan
+        return mean_of_last(list(self.runs.values()), self.objective_key)
 
 
 def search_points(experiment_dir: Path) -> tuple[list[Point], dict[str, Any]]:
@@ -72,13 +70,9 @@ def search_points(experiment_dir: Path) -> tuple[list[Point], dict[str, Any]]:
         raise SystemExit(f"{experiment_dir}: not an Optuna search (its {SPEC_FILE} stores no Optuna search)")
     experiment = load_experiment(experiment_dir)
     ended = {id(run) for run in experiment.ended_runs()}
-    grouped: dict[str, dict[int, TrialRun]] = {}
-    for run in experiment.runs:
-        settings = json.loads((run.directory / PARAMS_FILE).read_text(encoding="utf-8")).get("search", {})
-        grouped.setdefault(json.dumps(settings, sort_keys=True), {})[run.seed] = run
     points = [
         Point(json.loads(key), runs, {seed: id(run) in ended for seed, run in runs.items()}, search["objective"])
-        for key, runs in grouped.items()
+        for key, runs in runs_by_point(experiment.runs).items()
     ]
     seeds = sorted({int(trial["seed"]) for trial in stored["trials"]})
     ranked = sorted((p for p in points if p.ranked(seeds)), key=lambda p: -p.objective)

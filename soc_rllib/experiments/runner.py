@@ -37,7 +37,15 @@ from soc_rllib.algorithms.threads import set_learner_threads
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.metrics import auc_normalised
 from soc_rllib.experiments.planning import plan
-from soc_rllib.experiments.report import PARAMS_FILE, RESULT_FILE, SPEC_FILE, build_report, load_experiment
+from soc_rllib.experiments.report import (
+    PARAMS_FILE,
+    RESULT_FILE,
+    SPEC_FILE,
+    build_report,
+    load_experiment,
+    mean_of_last,
+    runs_by_point,
+)
 from soc_rllib.experiments.spec import ExperimentSpec, SpecError, load_spec
 from soc_rllib.experiments.storage import display, exists, is_uri, join, read_text, resolve, safe_label, write_text
 from soc_rllib.experiments.trial_config import build_algorithm_config
@@ -253,18 +261,14 @@ def _carried_points(spec: ExperimentSpec, ended: list) -> Carried:
 
     A point some seed of which did not end (an interrupted trial) is left out whole: TPE samples anew.
     """
-    by_point: dict[str, dict[int, Any]] = {}
-    for run in ended:
-        sampled = json.loads((run.directory / PARAMS_FILE).read_text(encoding="utf-8"))["search"]
-        by_point.setdefault(json.dumps(sampled, sort_keys=True), {})[run.seed] = run
     runs, points, objectives = [], [], []
-    for point, by_seed in by_point.items():
-        finite = [value for run in by_seed.values() if np.isfinite(value := run.last(spec.search.objective))]
-        if set(by_seed) != set(spec.seeds) or not finite:  # Repeater's nanmean; all NaN tells TPE nothing
+    for point, by_seed in runs_by_point(ended).items():
+        objective = mean_of_last(list(by_seed.values()), spec.search.objective)
+        if set(by_seed) != set(spec.seeds) or not np.isfinite(objective):  # all NaN tells TPE nothing
             continue
         runs.extend(by_seed.values())
         points.append({f"search/{key}": value for key, value in json.loads(point).items()})
-        objectives.append(float(np.mean(finite)))
+        objectives.append(objective)
     return Carried(runs, points, objectives)
 
 

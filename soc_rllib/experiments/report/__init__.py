@@ -55,7 +55,9 @@ from soc_rllib.experiments.report.loading import (
     Experiment,
     TrialRun,
     load_experiment,
+    mean_of_last,
     read_results,
+    runs_by_point,
 )
 from soc_rllib.experiments.report.summary import (
     METRIC_AUC,
@@ -111,11 +113,13 @@ __all__ = [
     "format_mean_std",
     "format_table",
     "load_experiment",
+    "mean_of_last",
     "metric_rows",
     "plot_auc_versus",
     "plot_curves",
     "read_results",
     "run_metric",
+    "runs_by_point",
     "summarise",
     "write_csv",
     "write_trials_csv",

@@ -149,6 +149,22 @@ class Experiment:
         return storage.join(self.location, path.relative_to(self.directory).as_posix()) if self.location else str(path)
 
 
+def runs_by_point(runs: Sequence[TrialRun]) -> dict[str, dict[int, TrialRun]]:
+    """A search's runs by the point it sampled (its settings as sorted JSON), then by seed."""
+    grouped: dict[str, dict[int, TrialRun]] = {}
+    for run in runs:
+        sampled = json.loads((run.directory / PARAMS_FILE).read_text(encoding="utf-8")).get("search", {})
+        grouped.setdefault(json.dumps(sampled, sort_keys=True), {})[run.seed] = run
+    return grouped
+
+
+def mean_of_last(runs: Sequence[TrialRun], key: str) -> float:
+    """The mean over ``runs`` of each one's last finite ``key``, NaN when none has one: what Tune's
+    ``Repeater`` tells a searcher of a point (its ``nanmean``)."""
+    finite = [value for run in runs if math.isfinite(value := run.last(key))]
+    return float(np.mean(finite)) if finite else float("nan")
+
+
 def read_results(path: Path) -> tuple[list[dict[str, Any]], int]:
     """(the valid results, malformed line count) of one ``result.json``.
 
