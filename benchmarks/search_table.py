@@ -82,6 +82,8 @@ def search_points(experiment_dir: Path) -> tuple[list[Point], dict[str, Any]]:
 
 def how_it_ended(run: TrialRun, ended: bool, budget: float) -> str:
     reached = run.last_env_steps
+    if not run.env_steps.size:
+        return "no results yet"
     if not ended:
         return f"not ended at {reached / 1000:.0f}k"
     return "budget" if reached >= budget else f"stopped at {reached / 1000:.0f}k"

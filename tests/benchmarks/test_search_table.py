@@ -42,6 +42,13 @@ def test_points_are_ranked_by_the_mean_of_their_seeds_last_objective_and_unended
     assert "4 of 6 points ended on every seed (0, 1); 1 not" in text
 
 
+def test_a_run_that_has_not_reported_yet_says_so(tmp_path):
+    _, directory = collected_search(tmp_path, samples=2, runs=[(point(0.0002, 2), 0, BUDGET, 0.4, False)])
+    (directory / "trials" / "OC_seed0_00000" / "result.json").write_text("")
+    text, _, _ = search_table.search_table(directory, target=0.8)
+    assert "| — | nan | no results yet, nan, — | not run |" in text
+
+
 def test_importance_covers_every_searched_setting_and_needs_enough_points(tmp_path):
     _, directory = collected_search(tmp_path / "many", samples=6, runs=RUNS, budget=BUDGET)
     points, stored = search_table.search_points(directory)
