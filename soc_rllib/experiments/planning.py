@@ -128,6 +128,8 @@ def search_summary(spec: ExperimentSpec) -> str:
         if search.algorithm == "optuna"
         else f"random, {search.num_samples} samples at every grid point and seed"
     )
+    if search.start_points:
+        how += f", {len(search.start_points)} of them the file's start_points, trained first"
     scheduler = (
         f"; ASHA stops trials from {search.grace_period_env_steps or spec.eval_interval_env_steps:,} env steps "
         f"(reduction factor {search.reduction_factor:g})"

@@ -180,8 +180,16 @@ def _first_difference(spec: ExperimentSpec, experiment_dir: str, *, more_samples
 
 
 def _search_as_stored(spec: ExperimentSpec) -> dict[str, Any] | None:
-    """The spec's search as ``experiment_spec.json`` keeps it (JSON's lists for tuples)."""
-    return json.loads(json.dumps(asdict(spec.search))) if spec.search else None
+    """The spec's search as ``experiment_spec.json`` keeps it (JSON's lists for tuples).
+
+    No start points are left out, so that a search stored before they existed still matches.
+    """
+    if spec.search is None:
+        return None
+    stored = json.loads(json.dumps(asdict(spec.search)))
+    if not stored["start_points"]:
+        del stored["start_points"]
+    return stored
 
 
 def _search_document(search: dict[str, Any] | None, more_samples: bool) -> dict[str, Any] | None:
@@ -217,6 +225,16 @@ class Carried:
         """How many more points a search samples: its ``num_samples`` less the carried ones."""
         return max(0, spec.search.num_samples - len(self.points))
 
+    def start_points_left(self, spec: ExperimentSpec) -> list[dict[str, Any]]:
+        """The file's start points that no carried point matches on the keys they give: TPE trains these first."""
+        return [
+            start
+            for start in spec.search.start_points
+            if not any(
+                all(point.get(f"search/{key}") == value for key, value in start.items()) for point in self.points
+            )
+        ]
+
     def trials_left(self, spec: ExperimentSpec) -> int:
         if spec.search is None:
             return len(spec.trials) - len(self.runs)
@@ -225,9 +243,11 @@ class Carried:
     def describe(self, spec: ExperimentSpec) -> str:
         if spec.search is None:
             return f"{len(self.runs)} complete trial(s), not rerun"
+        starts = len(self.start_points_left(spec))
         return (
             f"{len(self.points)} ended point(s) on every seed ({len(self.runs)} trials), not rerun; "
             f"TPE starts from them and samples {self.points_left(spec)} more"
+            + (f", {starts} of them the file's start points" if starts else "")
         )
 
 
@@ -407,21 +427,35 @@ def _point_value(key: str, config: dict[str, Any]) -> Any:
     return config[POINT_KEY][key]
 
 
+OPTUNA_STUDY = "search"
+"""The name of the in-memory Optuna study that the start points are queued in and OptunaSearch loads."""
+
+
 def _optuna_search(spec: ExperimentSpec, metric: str, carried: Carried):
     """Optuna's TPE, each point repeated once per seed.
 
     Carried points enter the study as trials already evaluated, so that TPE models them before sampling. The
     sampler is seeded with the file's first seed plus the number of carried points: seeded as at the start, a
-    continuation still in TPE's random start-up would draw again the points its start drew.
+    continuation still in TPE's random start-up would draw again the points its start drew. The start points
+    not carried are queued in the study first: OptunaSearch queues its ``points_to_evaluate`` only when it is
+    given no rewards for them, and the carried points come with theirs.
     """
+    from optuna import create_study
     from optuna.samplers import TPESampler
+    from optuna.storages import InMemoryStorage
     from ray.tune.search import Repeater
     from ray.tune.search.optuna import OptunaSearch
 
+    storage = InMemoryStorage()
+    queue = create_study(storage=storage, study_name=OPTUNA_STUDY, direction="maximize")
+    for start in carried.start_points_left(spec):
+        queue.enqueue_trial({f"search/{key}": value for key, value in start.items()})
     searcher = OptunaSearch(
         metric=metric,
         mode=keys.BEST_MODE,
         sampler=TPESampler(seed=spec.seeds[0] + len(carried.points)),
+        study_name=OPTUNA_STUDY,
+        storage=storage,
         points_to_evaluate=carried.points or None,
         evaluated_rewards=carried.objectives or None,
     )

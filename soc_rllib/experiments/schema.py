@@ -213,6 +213,17 @@ class Distribution(Section):
     def values(self) -> list[Any]:
         return getattr(self, self.kind)
 
+    def refusal(self, value: Any) -> str | None:
+        """Why ``value`` cannot be a point of this distribution, or None if it can."""
+        if self.kind == "choice":
+            return None if value in self.choice else f"not among the choices {self.choice}"
+        low, high = self.values
+        if self.kind == "randint" and (isinstance(value, bool) or not isinstance(value, int)):
+            return "must be an integer"
+        if not _is_number(value) or not low <= value <= high:
+            return f"must lie in [{low}, {high}]"
+        return None
+
 
 class Scheduler(Section):
     type: one_of("scheduler", ["asha", "none"])
@@ -231,13 +242,16 @@ class Search(Section):
     """A sampled space: Tune's random search on top of the grid, or Optuna's TPE; an optional early-stopping scheduler.
 
     ``objective`` is the metric both the search algorithm and the scheduler maximise. With ``optuna`` each
-    sampled point trains once per seed and TPE learns from the mean over the seeds.
+    sampled point trains once per seed and TPE learns from the mean over the seeds. ``start_points`` are
+    points TPE trains first (a known good setting, so that the search starts from it rather than from random
+    start-up points alone); a key a start point leaves out is sampled.
     """
 
     algorithm: one_of("search algorithm", list(SEARCH_ALGORITHMS)) = "random"
     objective: one_of("objective", list(OBJECTIVES)) = "eval_return"
     num_samples: PositiveInt = 1
     space: dict[str, Distribution]
+    start_points: Annotated[list[Settings], BeforeValidator(_list)] = []
     scheduler: Scheduler = Scheduler(type="none")
 
     @field_validator("space", mode="before")
@@ -246,6 +260,24 @@ class Search(Section):
         if not _mapping(value):
             fail(f"empty; give at least one key with a distribution ({', '.join(DISTRIBUTIONS)})")
         return value
+
+    @model_validator(mode="after")
+    def _start_points_in_space(self) -> Search:
+        if not self.start_points:
+            return self
+        if self.algorithm != "optuna":
+            fail(f"start_points needs algorithm: optuna (a {self.algorithm} search samples every point)")
+        if len(self.start_points) > self.num_samples:
+            fail(f"{len(self.start_points)} start_points exceed num_samples={self.num_samples}")
+        for index, point in enumerate(self.start_points):
+            for key, value in point.items():
+                where = f"start_points[{index}].{key}"
+                if key not in self.space:
+                    fail(f"{where}: not a key of search.space ({', '.join(self.space)})")
+                refusal = self.space[key].refusal(value)
+                if refusal:
+                    fail(f"{where}: {refusal}, got {value!r}")
+        return self
 
 
 class Resources(Section):

@@ -45,6 +45,8 @@ class Search:
     scheduler: str = "none"
     grace_period_env_steps: int | None = None
     reduction_factor: float = 2.0
+    start_points: list[dict[str, Any]] = field(default_factory=list)
+    """Points trained first (``search.start_points``), each a mapping of space keys to values."""
 
 
 @dataclass(frozen=True)
@@ -223,6 +225,7 @@ def _search(source: str, file: schema.ExperimentFile, algorithm_names: list[str]
         scheduler=search.scheduler.type,
         grace_period_env_steps=grace,
         reduction_factor=search.scheduler.reduction_factor,
+        start_points=[dict(point) for point in search.start_points],
     )
 
 
@@ -302,11 +305,13 @@ def _validate_one(spec: ExperimentSpec, trial: Trial, sampled: dict[str, Any]) -
 
 
 def _search_corners(search: Search | None) -> list[dict[str, Any]]:
-    """Every choice and both bounds of each range: the settings most likely to break a config."""
+    """Every choice and both bounds of each range, and the start points: the settings most likely to break a config."""
     if search is None:
         return [{}]
     values = {key: next(iter(dist.values())) for key, dist in search.space.items()}
     if math.prod(len(options) for options in values.values()) <= MAX_CORNERS:
         keys = list(values)
-        return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*values.values())]
-    return [{key: option} for key, options in values.items() for option in options]
+        corners = [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*values.values())]
+    else:
+        corners = [{key: option} for key, options in values.items() for option in options]
+    return corners + search.start_points

@@ -232,21 +232,15 @@ def test_report_copy_to_keeps_what_a_search_carries_over(tmp_path, capsys):
 
 
 def test_a_continued_search_does_not_draw_its_start_s_points_again(tmp_path):
-    from soc_rllib.experiments.runner import Carried, _distribution, _optuna_search
+    from soc_rllib.experiments.runner import Carried
 
     spec_path, _ = collected_search(tmp_path, samples=3, runs=[])
     spec = load_spec(spec_path)
-    space = {"search": {key: _distribution(dist) for key, dist in spec.search.space.items()}}
-
-    def first_points(carried: Carried, count: int) -> list[dict]:
-        searcher = _optuna_search(spec, keys.AUC_TO_DATE, carried)
-        searcher.set_search_properties(keys.AUC_TO_DATE, keys.BEST_MODE, space)
-        return [searcher.suggest(f"trial_{n}")["search"] for n in range(0, count * len(spec.seeds), len(spec.seeds))]
-
-    start = first_points(Carried(), 2)
-    assert first_points(Carried(), 2) == start, "a fresh search is reproducible"
+    start = first_suggestions(spec, Carried(), 2)
+    assert first_suggestions(spec, Carried(), 2) == start, "a fresh search is reproducible"
+    assert start[0] != start[1]
     continued = Carried(points=[{f"search/{key}": value for key, value in start[0].items()}], objectives=[0.5])
-    assert first_points(continued, 1)[0] not in start
+    assert not set(map(json.dumps, first_suggestions(spec, continued, 2))) & set(map(json.dumps, start))
 
 
 def test_a_dry_run_says_what_would_carry_over_and_starts_nothing(tmp_path, capsys):
@@ -261,3 +255,58 @@ def test_a_dry_run_says_what_would_carry_over_and_starts_nothing(tmp_path, capsy
     spec_path.write_text(search_plan(3, options="[2, 4]"))
     assert main(["tune", str(spec_path), "--dry-run", "--carry-from", str(earlier)]) == 2
     assert "first difference: search" in capsys.readouterr().err
+
+
+START_POINTS = "  start_points: [{lr: 0.0005, num_options: 3}, {num_options: 2}]\n"
+
+
+def first_suggestions(spec, carried, count: int) -> list[dict]:
+    """The sampled settings of the search's first ``count`` points, as TPE hands them to Tune."""
+    from soc_rllib.experiments.runner import _distribution, _optuna_search
+
+    space = {"search": {key: _distribution(dist) for key, dist in spec.search.space.items()}}
+    searcher = _optuna_search(spec, keys.AUC_TO_DATE, carried)
+    searcher.set_search_properties(keys.AUC_TO_DATE, keys.BEST_MODE, space)
+    suggested = [searcher.suggest(f"trial_{n}")["search"] for n in range(count * len(spec.seeds))]
+    return suggested[:: len(spec.seeds)]  # the Repeater hands each point to every seed in turn
+
+
+def test_start_points_are_trained_first_and_a_key_they_leave_out_is_sampled(tmp_path):
+    from soc_rllib.experiments.runner import Carried
+
+    spec_path = tmp_path / "started.yaml"
+    spec_path.write_text(search_plan(3) + START_POINTS)
+    first, second, third = first_suggestions(load_spec(spec_path), Carried(), 3)
+    assert first == {"lr": 0.0005, "num_options": 3}
+    assert second["num_options"] == 2 and 0.0001 <= second["lr"] <= 0.001
+    assert third["lr"] != second["lr"], "the third point is TPE's own"
+
+
+def test_a_carried_start_point_is_not_queued_again(tmp_path):
+    spec_path, earlier = collected_search(tmp_path, samples=3, runs=[])
+    spec_path.write_text(search_plan(3) + START_POINTS)
+    spec = load_spec(spec_path)
+    write_spec(spec, str(earlier))  # the earlier run had the start points too
+    for seed in (0, 1):
+        trial = earlier / "trials" / f"OC_seed{seed}_started"
+        trial.mkdir(parents=True)
+        params = {"algorithm": "OC", "environment": "MiniGrid-Empty-5x5-v0", "search": {"lr": 0.0005, "num_options": 3}}
+        params |= {"run": {"grid_keys": [], "seeds": [0, 1]}, "__trial_index__": seed}
+        (trial / "params.json").write_text(json.dumps(params))
+        line = {keys.ENV_STEPS: BUDGET, keys.EVAL_RETURN: 0.5, keys.AUC_TO_DATE: 0.3}
+        (trial / "result.json").write_text(json.dumps(line) + "\n")
+    carried = carry_over(spec, earlier, resume=False)
+    assert carried.start_points_left(spec) == [{"num_options": 2}]
+    assert "2 more, 1 of them the file's start points" in carried.describe(spec)
+    (first,) = first_suggestions(spec, carried, 1)
+    assert first["num_options"] == 2, "the start point left comes first; the carried one is not rerun"
+
+
+def test_a_search_stored_without_start_points_carries_to_one_without_them_only(tmp_path):
+    spec_path, earlier = collected_search(tmp_path, samples=2, runs=[(POINT_A, 0, BUDGET, 0.4, False)])
+    stored = json.loads((earlier / "experiment_spec.json").read_text())
+    assert "start_points" not in stored["search"], "a search without them stores what it stored before they existed"
+    assert carry_over(load_spec(spec_path), earlier, resume=False).points == []
+    spec_path.write_text(search_plan(2) + START_POINTS.replace("}, {num_options: 2}", "}"))
+    with pytest.raises(SpecError, match="first difference: search"):
+        carry_over(load_spec(spec_path), earlier, resume=False)

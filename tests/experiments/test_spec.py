@@ -159,6 +159,40 @@ def test_an_optuna_search_trains_each_point_on_every_seed_and_maximises_its_obje
     assert parse_spec(with_changes(search={"space": LR_SPACE})).search.objective == "eval_return"
 
 
+OPTIONS_SPACE = LR_SPACE | {"num_options": {"choice": [2, 3]}}
+
+
+@pytest.mark.parametrize(
+    ("search", "expected"),
+    [
+        ({"start_points": [{"lr": 5e-4, "tau": 0.1}]}, ["start_points[0].tau", "not a key of search.space"]),
+        ({"start_points": [{"lr": 0.01}]}, ["start_points[0].lr", "[0.0001, 0.001]", "0.01"]),
+        ({"start_points": [{"num_options": 4}]}, ["start_points[0].num_options", "choices [2, 3]"]),
+        ({"start_points": [{"lr": 5e-4}] * 4}, ["4 start_points exceed num_samples=3"]),
+        ({"start_points": {"lr": 5e-4}}, ["search.start_points", "must be a list"]),
+        ({"algorithm": "random", "start_points": [{"lr": 5e-4}]}, ["start_points needs algorithm: optuna"]),
+    ],
+)
+def test_start_points_outside_the_space_are_refused(search, expected):
+    with pytest.raises(SpecError) as error:
+        parse_spec(optuna_search_file(space=OPTIONS_SPACE, **search), source="bad.yaml")
+    message = str(error.value)
+    assert message.startswith("bad.yaml: search")
+    for part in expected:
+        assert part in message
+
+
+def test_start_points_are_kept_in_the_spec_and_validated_as_configs():
+    spec = parse_spec(
+        optuna_search_file(space=OPTIONS_SPACE, start_points=[{"lr": 5e-4, "num_options": 3}, {"lr": 1e-4}])
+    )
+    assert spec.search.start_points == [{"lr": 5e-4, "num_options": 3}, {"lr": 1e-4}]
+    assert spec.num_trials == 3 * 2, "start points are samples of the search, not extra ones"
+    from soc_rllib.experiments.planning import plan
+
+    assert "Optuna's TPE, 3 points, " in plan(spec) and "2 of them the file's start_points, trained first" in plan(spec)
+
+
 def test_an_optuna_search_without_optuna_installed_says_what_to_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "optuna", None)  # import optuna raises ImportError
     with pytest.raises(SpecError, match=re.escape("pip install 'soc-rllib[search]'")):
@@ -201,6 +235,8 @@ EXPECTED_TRIALS = {
     "search_options_im_topk.yaml": 3 * 2 * 3 * 3,
     "search_doorkey_soc.yaml": 24 * 2,
     "search_doorkey_oc.yaml": 24 * 2,
+    "search_doorkey_soc_near.yaml": 24 * 2,
+    "search_doorkey_oc_near.yaml": 24 * 2,
     "study_doorkey_screen.yaml": 6 * 1 * 3,
     "study_schedule_screen.yaml": 3 * 1 * 3,
     "study_termination_screen.yaml": 4 * 1 * 3,
