@@ -8,7 +8,9 @@ would show a beta there well above beta elsewhere; a ratio near 1 means beta fir
 whatever the sub-task. Beside it, the mean correlation between two options' action probabilities on the
 visited states (the analysis's ``option_correlation``): options that act alike have termination
 advantages near 0, which leaves beta where its regulariser puts it. One row per run, then per study row
-the mean over its runs.
+the mean over its runs. Analyses written since the advantage was recorded also give the termination
+advantage A(s_t, omega_{t-1}) = Q(s_t, omega_{t-1}) - V(s_t) that beta's loss reads, at boundaries and
+elsewhere, and its spread elsewhere: beta leaves its prior's rate only where A is large.
 
     python benchmarks/termination_at_boundaries.py benchmarks/results/options_study/analyses/* \\
         --out benchmarks/results/options_study/termination_at_boundaries.md \\
@@ -31,29 +33,33 @@ SEED_IN_NAME = re.compile(r"^(?P<row>.+?)_(?P<env>[^_]+)_seed(?P<seed>\d+)_")
 """A trial directory's name: ROW_ENV_seedN_TRIALID (``runner._trial_dirname``)."""
 
 
+STEP_VALUES = ("beta", "fired", "advantage")
+"""Per step: beta of the running option, whether it fired, its termination advantage (newer analyses only)."""
+
+
 def boundary_statistics(episodes: list[dict]) -> dict[str, float]:
-    """Mean beta and fired share at boundary steps and elsewhere over ``episodes`` (analysis episode details)."""
+    """Means of beta, fired and the termination advantage at boundary steps and elsewhere over ``episodes``."""
     at_boundary, elsewhere = [], []
     for episode in episodes:
         steps = episode["steps"]
-        subtask, beta, fired = steps["subtask"], steps["beta"], steps["beta_fired"]
-        for t in range(1, len(beta)):  # step 0 starts the episode: beta is 1 by definition
-            (at_boundary if subtask[t] != subtask[t - 1] else elsewhere).append((beta[t], fired[t]))
-    boundary, other = np.asarray(at_boundary, dtype=float), np.asarray(elsewhere, dtype=float)
-    if not boundary.size or not other.size:
-        return {"boundary_steps": len(boundary), "other_steps": len(other)} | dict.fromkeys(
-            ("beta_at_boundary", "beta_elsewhere", "fired_at_boundary", "fired_elsewhere", "ratio"), float("nan")
-        )
-    beta_boundary, beta_other = float(boundary[:, 0].mean()), float(other[:, 0].mean())
-    return {
-        "boundary_steps": len(boundary),
-        "other_steps": len(other),
-        "beta_at_boundary": beta_boundary,
-        "beta_elsewhere": beta_other,
-        "fired_at_boundary": float(boundary[:, 1].mean()),
-        "fired_elsewhere": float(other[:, 1].mean()),
-        "ratio": beta_boundary / beta_other if beta_other > 0 else float("nan"),
-    }
+        subtask = steps["subtask"]
+        advantage = steps.get("termination_advantage") or [None] * len(subtask)
+        for t in range(1, len(subtask)):  # step 0 starts the episode: beta is 1 by definition
+            values = (steps["beta"][t], steps["beta_fired"][t], np.nan if advantage[t] is None else advantage[t])
+            (at_boundary if subtask[t] != subtask[t - 1] else elsewhere).append(values)
+    boundary = np.asarray(at_boundary, dtype=float).reshape(-1, len(STEP_VALUES))
+    other = np.asarray(elsewhere, dtype=float).reshape(-1, len(STEP_VALUES))
+    stats = {"boundary_steps": len(boundary), "other_steps": len(other)}
+    for column, name in enumerate(STEP_VALUES):
+        for where, values in (("at_boundary", boundary), ("elsewhere", other)):
+            finite = values[:, column][np.isfinite(values[:, column])]
+            stats[f"{name}_{where}"] = float(finite.mean()) if finite.size else float("nan")
+    finite_other = other[:, 2][np.isfinite(other[:, 2])]
+    stats["advantage_spread"] = float(finite_other.std()) if finite_other.size > 1 else float("nan")
+    stats["ratio"] = (
+        stats["beta_at_boundary"] / stats["beta_elsewhere"] if stats["beta_elsewhere"] > 0 else float("nan")
+    )
+    return stats
 
 
 def mean_off_diagonal(matrix: list[list[float]]) -> float:
@@ -86,34 +92,44 @@ def collect(analysis_dirs: list[Path]) -> list[dict]:
     return records
 
 
+def header(columns: tuple[str, ...]) -> list[str]:
+    return ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+
+
 def table(records: list[dict]) -> str:
-    lines = [
-        "| study | row | env | seed | boundary steps | beta at boundary | beta elsewhere | ratio | fired at boundary | fired elsewhere | option correlation |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
+    run_columns = ("study", "row", "env", "seed", "boundary steps", "beta at boundary", "beta elsewhere", "ratio")
+    run_columns += ("fired at boundary", "fired elsewhere", "option correlation", "A at boundary", "A elsewhere")
+    lines = header(run_columns + ("A's spread elsewhere",))
     for r in records:
         lines.append(
             f"| {r['study']} | {r['row']} | {r['env']} | {r['seed']} | {r['boundary_steps']} | {r['beta_at_boundary']:.3f} "
             f"| {r['beta_elsewhere']:.3f} | {r['ratio']:.2f} | {r['fired_at_boundary']:.2f} | {r['fired_elsewhere']:.2f} "
-            f"| {r['option_correlation']:.2f} |"
+            f"| {r['option_correlation']:.2f} | {r['advantage_at_boundary']:.4f} | {r['advantage_elsewhere']:.4f} "
+            f"| {r['advantage_spread']:.4f} |"
         )
     groups = defaultdict(list)
     for r in records:
         groups[(r["study"], r["row"], r["env"])].append(r)
-    lines += [
-        "",
-        "| study | row | env | runs | beta at boundary | beta elsewhere | ratio | option correlation |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
+    row_columns = ("study", "row", "env", "runs", "beta at boundary", "beta elsewhere", "ratio", "option correlation")
+    lines += ["", *header(row_columns + ("A at boundary", "A elsewhere"))]
     for (study, row, env), runs in groups.items():
         column = {
             key: [run[key] for run in runs]
-            for key in ("beta_at_boundary", "beta_elsewhere", "ratio", "option_correlation")
+            for key in (
+                "beta_at_boundary",
+                "beta_elsewhere",
+                "ratio",
+                "option_correlation",
+                "advantage_at_boundary",
+                "advantage_elsewhere",
+            )
         }
         lines.append(
             f"| {study} | {row} | {env} | {len(runs)} | {format_mean_std(column['beta_at_boundary'])} "
             f"| {format_mean_std(column['beta_elsewhere'])} | {format_mean_std(column['ratio'])} "
-            f"| {format_mean_std(column['option_correlation'])} |"
+            f"| {format_mean_std(column['option_correlation'])} "
+            f"| {format_mean_std(column['advantage_at_boundary'], '.4f')} "
+            f"| {format_mean_std(column['advantage_elsewhere'], '.4f')} |"
         )
     return "\n".join(lines) + "\n"
 

@@ -4,7 +4,8 @@
 Ray) and writes the option trajectory, the mechanism selection per option (SOC),
 the option correlation and option statistics as PNG figures and a JSON file.
 The pieces are usable alone: ``inspect_checkpoint``/``load_module``
-(``checkpoint``), ``run_episodes``/``action_distributions`` (``rollout``), the
+(``checkpoint``), ``run_episodes``/``action_distributions``/``option_values``/
+``termination_advantages`` (``rollout``), the
 numbers (``statistics``) and the figures (``figures``).
 """
 
@@ -17,7 +18,14 @@ from soc_rllib.analysis.option_analysis import (
     TRAJECTORY_FIGURE,
     analyze,
 )
-from soc_rllib.analysis.rollout import SUBTASKS, Rollout, action_distributions, run_episodes
+from soc_rllib.analysis.rollout import (
+    SUBTASKS,
+    Rollout,
+    action_distributions,
+    option_values,
+    run_episodes,
+    termination_advantages,
+)
 from soc_rllib.analysis.statistics import (
     episode_segments,
     option_calls,
@@ -44,6 +52,8 @@ __all__ = [
     "option_calls",
     "option_correlation",
     "option_statistics",
+    "option_values",
     "run_episodes",
     "subtask_statistics",
+    "termination_advantages",
 ]

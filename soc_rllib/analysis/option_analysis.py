@@ -11,7 +11,7 @@ import numpy as np
 from soc_rllib.algorithms.soc.columns import BETA, BETA_FIRED, OPTION, OPTION_SWITCHED
 from soc_rllib.analysis import figures
 from soc_rllib.analysis.checkpoint import check_spaces, inspect_checkpoint, load_module
-from soc_rllib.analysis.rollout import action_distributions, run_episodes
+from soc_rllib.analysis.rollout import action_distributions, run_episodes, termination_advantages
 from soc_rllib.analysis.saliency import group_saliency, policy_input_saliency
 from soc_rllib.analysis.statistics import episode_segments, option_correlation, option_statistics
 
@@ -65,6 +65,7 @@ def analyze(
     stats = option_statistics(rollout, num_options)
     segments = episode_segments(rollout, num_options)
     correlation = option_correlation(action_distributions(module, rollout), module.discrete)
+    advantages = termination_advantages(module, rollout)
     mechanisms = _mechanism_selection(module, info)
     saliency = None
     if observation_groups is not None and module.discrete:
@@ -96,7 +97,9 @@ def analyze(
         "mechanism_selection": mechanisms,
         "input_saliency": saliency,
         "option_correlation": correlation,
-        "episode_details": [_episode_detail(rollout, index, segments[index]) for index in range(rollout.num_episodes)],
+        "episode_details": [
+            _episode_detail(rollout, index, segments[index], advantages) for index in range(rollout.num_episodes)
+        ],
         "figures": {name: str(out / file) for name, file in written.items()},
     }
     (out / JSON_FILE).write_text(json.dumps(result, indent=1))
@@ -167,7 +170,7 @@ def _save(fig, path: Path) -> None:
     fig.savefig(path, dpi=DPI)
 
 
-def _episode_detail(rollout, index: int, segments: list[dict[str, Any]]) -> dict[str, Any]:
+def _episode_detail(rollout, index: int, segments: list[dict[str, Any]], advantages: np.ndarray) -> dict[str, Any]:
     steps = rollout.episode_slice(index)
     detail = {
         "return": rollout.episode_return[index],
@@ -179,6 +182,8 @@ def _episode_detail(rollout, index: int, segments: list[dict[str, Any]]) -> dict
             OPTION_SWITCHED: rollout.option_switched[steps].tolist(),
             BETA_FIRED: rollout.beta_fired[steps].tolist(),
             BETA: [round(float(b), 4) for b in rollout.beta[steps]],
+            # A_psi(s_t, omega_{t-1}), what beta's loss reads; None at the episode's start
+            "termination_advantage": [None if np.isnan(a) else round(float(a), 5) for a in advantages[steps]],
         },
     }
     if rollout.agent_pos is not None:

@@ -22,6 +22,7 @@ import torch
 from ray.rllib.core.columns import Columns
 
 from soc_rllib.algorithms.soc.columns import BETA, BETA_FIRED, OPTION, OPTION_SWITCHED
+from soc_rllib.algorithms.soc.policy_over_options import policy_over_options_probs
 
 SUBTASKS = ("before_key", "key_held", "door_open")
 """DoorKey's sub-tasks: looking for the key, holding it (door still closed), the door open."""
@@ -42,6 +43,7 @@ class Rollout:
     reward: np.ndarray  # [N]
     obs: np.ndarray  # [N, *obs_shape]
     policy_state: dict[str, np.ndarray]  # policy_h / policy_c before each step, [N, ...]
+    critic_state: dict[str, np.ndarray]  # critic_h / critic_c before each step, [N, twins, H]
     agent_pos: np.ndarray | None  # [N, 2] (x, y) MiniGrid cell at s_t, None outside MiniGrid
     subtask: np.ndarray  # [N] index into SUBTASKS, NO_SUBTASK outside DoorKey
     episode_return: list[float] = field(default_factory=list)
@@ -107,6 +109,8 @@ STEP_KEYS = (
     "subtask",
     "policy_h",
     "policy_c",
+    "critic_h",
+    "critic_c",
 )
 """What ``run_episodes`` records per step before stacking it into a ``Rollout``."""
 
@@ -166,6 +170,8 @@ def _play_episode(
         steps["obs"].append(np.asarray(obs))
         steps["policy_h"].append(state["policy_h"][0].numpy().copy())
         steps["policy_c"].append(state["policy_c"][0].numpy().copy())
+        steps["critic_h"].append(state["critic_h"][0].numpy().copy())
+        steps["critic_c"].append(state["critic_c"][0].numpy().copy())
         if minigrid:
             steps["pos"].append(tuple(int(v) for v in env.unwrapped.agent_pos))
         steps["subtask"].append(_subtask(env, door) if doorkey else NO_SUBTASK)
@@ -196,11 +202,44 @@ def _stack(
         reward=np.asarray(steps["reward"], dtype=np.float64),
         obs=np.stack(steps["obs"]),
         policy_state={"h": np.stack(steps["policy_h"]), "c": np.stack(steps["policy_c"])},
+        critic_state={"h": np.stack(steps["critic_h"]), "c": np.stack(steps["critic_c"])},
         agent_pos=np.asarray(steps["pos"], dtype=np.int64) if minigrid else None,
         subtask=np.asarray(steps["subtask"], dtype=np.int64),
         grid_size=grid_size,
         **per_episode,
     )
+
+
+@torch.no_grad()
+def option_values(module, rollout: Rollout, batch_size: int = 4096) -> np.ndarray:
+    """Q_psi(s_t, omega) of every option on every visited state, the smaller twin as when acting: ``[N, O]``.
+
+    The critics step once on ``s_t`` from the critic state the run carried before ``t``.
+    """
+    outputs = []
+    for start in range(0, rollout.num_steps, batch_size):
+        stop = min(start + batch_size, rollout.num_steps)
+        state = {key: torch.as_tensor(value[start:stop]) for key, value in rollout.critic_state.items()}
+        hidden, _ = module.critics.unroll(torch.as_tensor(rollout.obs[start:stop]).unsqueeze(1), state)
+        outputs.append(module.critics.inter_q(hidden[:, :, 0]).min(dim=0).values.numpy())
+    return np.concatenate(outputs).astype(np.float64)
+
+
+def termination_advantages(module, rollout: Rollout) -> np.ndarray:
+    """``A_psi(s_t, omega_{t-1}) = Q_psi(s_t, omega_{t-1}) - V_psi(s_t)`` per step, NaN at an episode's start.
+
+    The advantage beta's loss reads (before the margin), with V_psi the expectation under the policy over
+    options that acts (``option_value="policy"``, the library's default).
+    """
+    q = torch.as_tensor(option_values(module, rollout))
+    cfg = module.model_config
+    probs = policy_over_options_probs(q, cfg["option_selection"], cfg["option_epsilon"], cfg["option_temperature"])
+    value = (probs * q).sum(dim=-1).numpy()
+    previous = np.roll(rollout.option, 1)
+    first = np.r_[True, rollout.episode[1:] != rollout.episode[:-1]]
+    advantage = q.numpy()[np.arange(rollout.num_steps), previous] - value
+    advantage[first] = np.nan
+    return advantage
 
 
 @torch.no_grad()

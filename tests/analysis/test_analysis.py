@@ -25,7 +25,9 @@ from soc_rllib.analysis import (
     inspect_checkpoint,
     load_module,
     option_calls,
+    option_values,
     run_episodes,
+    termination_advantages,
 )
 from soc_rllib.analysis.figures import mechanism_selection_figure
 from soc_rllib.cli import main
@@ -216,6 +218,28 @@ def test_recorded_states_reproduce_the_actions_the_module_took(soc_module):
     obs = torch.as_tensor(rollout.obs[:1]).unsqueeze(1)
     out = soc_module.forward_inference({Columns.OBS: obs, Columns.STATE_IN: state})
     assert int(out[OPTION]) == rollout.option[0] and int(out[Columns.ACTIONS]) == rollout.action[0]
+
+
+def test_recorded_critic_states_reproduce_the_options_the_module_picked(soc_module):
+    """Greedy acting picks argmax Q_psi wherever it picks: the reconstructed values must agree there."""
+    rollout = run_episodes(soc_module, make_env(DOORKEY), 2, seed=4, explore=False, doorkey=True)
+    q = option_values(soc_module, rollout)
+    assert q.shape == (rollout.num_steps, 3)
+    picked = np.flatnonzero(rollout.option_switched)
+    assert picked.size >= 2
+    assert (q[picked].argmax(axis=-1) == rollout.option[picked]).all()
+
+
+def test_the_termination_advantage_is_the_previous_option_s_value_less_v_under_pi_omega(soc_module):
+    rollout = run_episodes(soc_module, make_env(DOORKEY), 2, seed=5, explore=True, doorkey=True)
+    q, advantage = option_values(soc_module, rollout), termination_advantages(soc_module, rollout)
+    starts = np.r_[0, np.flatnonzero(np.diff(rollout.episode)) + 1]
+    assert np.isnan(advantage[starts]).all() and np.isfinite(np.delete(advantage, starts)).all()
+    epsilon = soc_module.model_config["option_epsilon"]
+    t = int(np.delete(np.arange(rollout.num_steps), starts)[0])
+    probs = np.full(3, epsilon / 3)
+    probs[q[t].argmax()] += 1 - epsilon  # epsilon-greedy, the library's default policy over options
+    assert advantage[t] == pytest.approx(q[t, rollout.option[t - 1]] - probs @ q[t], rel=1e-5)
 
 
 def test_training_logs_the_per_option_duration(soc_checkpoint):

@@ -29,6 +29,16 @@ def test_boundary_steps_are_the_first_states_of_a_new_sub_task_and_step_zero_is_
     assert stats["beta_elsewhere"] == pytest.approx(0.2), "step 0's beta of 1 is not counted"
     assert stats["ratio"] == pytest.approx(4.0)
     assert (stats["fired_at_boundary"], stats["fired_elsewhere"]) == (0.5, 0.0)
+    assert math.isnan(stats["advantage_at_boundary"]), "an analysis without advantages gives none"
+
+
+def test_the_termination_advantage_is_averaged_where_recorded():
+    steps = episode(["before_key", "before_key", "key_held", "key_held"], [1.0, 0.2, 0.8, 0.2], [True] * 4)
+    steps["steps"]["termination_advantage"] = [None, 0.01, -0.2, 0.03]
+    stats = boundary_statistics([steps])
+    assert stats["advantage_at_boundary"] == pytest.approx(-0.2)
+    assert stats["advantage_elsewhere"] == pytest.approx(0.02)
+    assert stats["advantage_spread"] == pytest.approx(0.01)
 
 
 def test_episodes_without_a_boundary_give_no_ratio():
