@@ -21,6 +21,7 @@ import numpy as np
 import torch
 from ray.rllib.core.columns import Columns
 
+from soc_rllib.algorithms.soc import losses
 from soc_rllib.algorithms.soc.columns import BETA, BETA_FIRED, OPTION, OPTION_SWITCHED
 from soc_rllib.algorithms.soc.policy_over_options import policy_over_options_probs
 
@@ -234,7 +235,7 @@ def termination_advantages(module, rollout: Rollout) -> np.ndarray:
     q = torch.as_tensor(option_values(module, rollout))
     cfg = module.model_config
     probs = policy_over_options_probs(q, cfg["option_selection"], cfg["option_epsilon"], cfg["option_temperature"])
-    value = (probs * q).sum(dim=-1).numpy()
+    value = losses.state_values(q, probs).numpy()
     previous = np.roll(rollout.option, 1)
     first = np.r_[True, rollout.episode[1:] != rollout.episode[:-1]]
     advantage = q.numpy()[np.arange(rollout.num_steps), previous] - value

@@ -182,7 +182,7 @@ def _first_difference(spec: ExperimentSpec, experiment_dir: str, *, more_samples
 def _search_as_stored(spec: ExperimentSpec) -> dict[str, Any] | None:
     """The spec's search as ``experiment_spec.json`` keeps it (JSON's lists for tuples).
 
-    No start points are left out, so that a search stored before they existed still matches.
+    An empty ``start_points`` is left out, so that a search stored before the key existed still matches.
     """
     if spec.search is None:
         return None
@@ -447,7 +447,8 @@ def _optuna_search(spec: ExperimentSpec, metric: str, carried: Carried):
     from ray.tune.search.optuna import OptunaSearch
 
     storage = InMemoryStorage()
-    queue = create_study(storage=storage, study_name=OPTUNA_STUDY, direction="maximize")
+    direction = {"max": "maximize", "min": "minimize"}[keys.BEST_MODE]
+    queue = create_study(storage=storage, study_name=OPTUNA_STUDY, direction=direction)
     for start in carried.start_points_left(spec):
         queue.enqueue_trial({f"search/{key}": value for key, value in start.items()})
     searcher = OptunaSearch(
