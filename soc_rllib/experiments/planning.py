@@ -130,9 +130,12 @@ def search_summary(spec: ExperimentSpec) -> str:
     )
     if search.start_points:
         how += f", {len(search.start_points)} of them the file's start_points, trained first"
+    repeated = search.algorithm == "optuna" and len(spec.seeds) > 1
     scheduler = (
-        f"; ASHA stops trials from {search.grace_period_env_steps or spec.eval_interval_env_steps:,} env steps "
-        f"(reduction factor {search.reduction_factor:g})"
+        f"; ASHA stops weak {'points' if repeated else 'trials'} from "
+        f"{search.grace_period_env_steps or spec.eval_interval_env_steps:,} env steps "
+        f"(reduction factor {search.reduction_factor:g}"
+        + (f", a point judged on all its {len(spec.seeds)} seeds together)" if repeated else ")")
         if search.scheduler == "asha"
         else ""
     )

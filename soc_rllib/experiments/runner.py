@@ -36,7 +36,8 @@ from ray import tune
 from soc_rllib.algorithms.threads import set_learner_threads
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.metrics import auc_normalised
-from soc_rllib.experiments.planning import plan
+from soc_rllib.experiments.planning import asha_rungs, plan
+from soc_rllib.experiments.point_asha import PointASHA
 from soc_rllib.experiments.report import (
     PARAMS_FILE,
     RESULT_FILE,
@@ -235,6 +236,20 @@ class Carried:
             )
         ]
 
+    def rung_objectives(self, spec: ExperimentSpec, rung_steps: list[int]) -> dict[int, list[float]]:
+        """Per rung, the mean objective there of each carried point that reached it on every seed: what a
+        scheduler judging this run's points cuts against, as if the carried points had run in it."""
+        objectives: dict[int, list[float]] = {rung: [] for rung in rung_steps}
+        if spec.search is None:
+            return objectives
+        for by_seed in runs_by_point(self.runs).values():
+            for rung in rung_steps:
+                reached = [run.first_reached(spec.search.objective, rung) for run in by_seed.values()]
+                if len(reached) == len(spec.seeds) and None not in reached:
+                    finite = [value for value in reached if np.isfinite(value)]
+                    objectives[rung].append(float(np.mean(finite)) if finite else float("nan"))
+        return objectives
+
     def trials_left(self, spec: ExperimentSpec) -> int:
         if spec.search is None:
             return len(spec.trials) - len(self.runs)
@@ -373,14 +388,17 @@ def _new_tuner(spec: ExperimentSpec, trainable, storage_path: str, verbose: int,
     if search:
         param_space["search"] = {key: _distribution(dist) for key, dist in search.space.items()}
         if search.scheduler == "asha":
-            from ray.tune.schedulers import ASHAScheduler
-
             # Its metric and mode are the TuneConfig's.
-            scheduler = ASHAScheduler(
+            grace_period = search.grace_period_env_steps or spec.eval_interval_env_steps
+            scheduler = PointASHA(
                 time_attr=keys.ENV_STEPS,
                 max_t=spec.budget_env_steps,
-                grace_period=search.grace_period_env_steps or spec.eval_interval_env_steps,
+                grace_period=grace_period,
                 reduction_factor=search.reduction_factor,
+                seeds_per_point=len(spec.seeds) if optuna else 1,  # a random search samples each seed anew
+                earlier=carried.rung_objectives(
+                    spec, asha_rungs(grace_period, search.reduction_factor, spec.budget_env_steps)
+                ),
             )
     return tune.Tuner(
         trainable,

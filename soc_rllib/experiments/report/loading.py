@@ -92,6 +92,16 @@ class TrialRun:
         series = self._series(key)
         return float(series[-1]) if series.size else float("nan")
 
+    def first_reached(self, key: str, env_steps: float) -> float | None:
+        """``key`` in the first result at ``env_steps`` or later (what a scheduler's rung there saw); None when
+        the run never got that far, NaN when that result has no finite value."""
+        for record in self.records:
+            steps = as_number(record.get(keys.ENV_STEPS))
+            if steps is not None and steps >= env_steps:
+                value = as_number(record.get(key))
+                return float("nan") if value is None else float(value)
+        return None
+
     @property
     def checkpoint(self) -> Path | None:
         """The run's latest checkpoint directory (Tune numbers them in order), if it kept one."""
