@@ -91,8 +91,12 @@ class PointASHA(FIFOScheduler):
             self._record_reached(trial, result)
 
     def _record_reached(self, trial, result: dict) -> str:
-        """Record the trial at each rung its result has reached; its point."""
-        point = point_of(trial.config)
+        """Record the trial at each rung its result has reached; its point.
+
+        With one seed a point, each trial is a point of its own: a random search draws every seed's values anew,
+        and two trials that draw the same values from a discrete space are two samples, not one point.
+        """
+        point = point_of(trial.config) if self._seeds_per_point > 1 else trial.trial_id
         for rung in self._rungs:
             if result[self._time_attr] >= rung:
                 self._record(point, rung, trial.trial_id, result[self._metric])

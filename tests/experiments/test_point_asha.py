@@ -80,6 +80,15 @@ def test_the_seeds_of_a_point_share_its_key_and_a_missing_metric_or_mode_is_refu
         PointASHA("t", max_t=90, grace_period=10, reduction_factor=1, seeds_per_point=2)
 
 
+def test_with_one_seed_a_point_two_trials_that_draw_the_same_values_are_judged_apart():
+    asha = PointASHA("t", max_t=90, grace_period=10, reduction_factor=3, seeds_per_point=1)
+    assert asha.set_search_properties("m", "max")
+    assert report(asha, 0.1, 0, 10, 0.9) == CONTINUE
+    assert report(asha, 0.1, 1, 10, 0.1) == STOP, "the same lr on another seed, below the cutoff 0.9"
+    assert report(asha, 0.1, 0, 20, 0.9) == CONTINUE, "the first trial is not stopped with the second"
+    assert asha._judged[10] == pytest.approx([0.9, 0.1])
+
+
 def test_a_carried_search_gives_the_scheduler_its_points_means_at_each_rung_they_reached(tmp_path):
     point_a, point_b = {"lr": 0.0002, "num_options": 2}, {"lr": 0.0005, "num_options": 3}
     spec_path, earlier = collected_search(
