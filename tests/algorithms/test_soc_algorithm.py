@@ -264,8 +264,8 @@ def test_a_restored_algorithm_replays_the_buffer_of_the_original(trained_soc, tm
         # The replay ratio goes on from the original's trained transitions, not from zero.
         assert restored.get_state()["soc_counters"] == algo.get_state()["soc_counters"]
         assert restored.get_state()["soc_counters"]["transitions_trained"] > 0
-        for seed in (0, 1):
-            original.rng, buffer.rng = np.random.default_rng(seed), np.random.default_rng(seed)
+        # The restored buffer draws on from the original's generator: the same sequences, draw after draw.
+        for _ in range(2):
             batches = [
                 b.sample_sequences(
                     num_sequences=16, sequence_length=10, burn_in_length=2, initial_state=algo._initial_state
@@ -280,6 +280,23 @@ def test_a_restored_algorithm_replays_the_buffer_of_the_original(trained_soc, tm
         assert buffer.get_num_episodes() == original.get_num_episodes()
     finally:
         restored.stop()
+
+
+def test_one_seed_gives_one_run(ray_session):
+    """Sampling, replay draws and updates all follow the config's seed: two builds train alike, loss for loss."""
+
+    def losses(seed):
+        algo = fast_config().debugging(seed=seed).build_algo()
+        try:
+            results = [algo.train()["learners"][DEFAULT_MODULE_ID] for _ in range(2)]
+        finally:
+            algo.stop()
+        return [{key: float(value) for key, value in result.items() if key.endswith("_loss")} for result in results]
+
+    first = losses(0)
+    assert first[-1], "the learner reported its losses"
+    assert losses(0) == first
+    assert losses(1) != first
 
 
 def test_checkpoints_leave_the_buffer_out_when_asked(ray_session, tmp_path):

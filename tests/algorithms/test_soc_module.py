@@ -311,6 +311,27 @@ def test_sampling_draws_start_steps_uniformly_and_follows_growth_and_eviction():
     assert buffer.get_num_episodes() == 1
 
 
+def test_one_seed_draws_one_sequence_of_starts_and_the_state_carries_the_generator():
+    module = build_module()
+    initial = numpy_initial_state(module)
+    episodes = [recorded_episode(module, 10, marker=0, terminated=True), recorded_episode(module, 10, marker=100)]
+
+    def draw(buffer):
+        return buffer.sample_sequences(50, 3, 1, initial)[Columns.OBS][:, 0, 0, 0, 0]
+
+    buffers = [SequenceEpisodeReplayBuffer(capacity=100, seed=seed) for seed in (7, 7, 8)]
+    for buffer in buffers:
+        buffer.add(episodes)
+    same, twin, other = (draw(buffer) for buffer in buffers)
+    np.testing.assert_array_equal(same, twin)
+    assert not np.array_equal(same, other), "another seed draws other starts"
+
+    # A buffer restored from the state goes on drawing what the original draws next.
+    restored = SequenceEpisodeReplayBuffer(capacity=100, seed=8)
+    restored.set_state(buffers[0].get_state())
+    np.testing.assert_array_equal(draw(restored), draw(buffers[0]))
+
+
 @pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])
 def test_beta_is_recurrent_and_starts_from_zeros(config_cls):
     module = build_module(config_cls)

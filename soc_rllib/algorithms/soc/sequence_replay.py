@@ -65,11 +65,20 @@ class _EpisodeColumns:
         )
 
 
-class SequenceEpisodeReplayBuffer(EpisodeReplayBuffer):
-    """An ``EpisodeReplayBuffer`` that samples SOC's padded batch of sequences directly."""
+RNG_STATE = "rng_state"
+"""The sampling generator's state in :meth:`SequenceEpisodeReplayBuffer.get_state`: a restored run draws on."""
 
-    def __init__(self, *args, **kwargs) -> None:
+
+class SequenceEpisodeReplayBuffer(EpisodeReplayBuffer):
+    """An ``EpisodeReplayBuffer`` that samples SOC's padded batch of sequences directly.
+
+    Its draws come from a generator seeded with ``seed`` (SOC passes the config's ``seed``), so one seed gives
+    one run; RLlib's buffer seeds its generator from the OS whatever the config says.
+    """
+
+    def __init__(self, *args, seed: int | None = None, **kwargs) -> None:
         super().__init__(*args, **kwargs)
+        self.rng = np.random.default_rng(seed)
         self._columns_cache: dict[str, _EpisodeColumns] = {}
 
     def add(self, episodes) -> None:
@@ -78,10 +87,18 @@ class SequenceEpisodeReplayBuffer(EpisodeReplayBuffer):
         for episode_id in [i for i in self._columns_cache if i not in self.episode_id_to_index]:
             del self._columns_cache[episode_id]
 
+    def get_state(self) -> dict[str, Any]:
+        return {**super().get_state(), RNG_STATE: self.rng.bit_generator.state}
+
     def set_state(self, state: dict[str, Any]) -> None:
-        """Replaces the contents with ``state``'s (RLlib's version keeps the old episodes of a non-empty buffer)."""
+        """Replaces the contents with ``state``'s (RLlib's version keeps the old episodes of a non-empty buffer).
+
+        A state saved before the generator's was kept (older checkpoints) leaves the generator as it is.
+        """
         self.episodes = deque()
         super().set_state(state)
+        if RNG_STATE in state:
+            self.rng.bit_generator.state = state[RNG_STATE]
         self._columns_cache.clear()
 
     def sample_sequences(

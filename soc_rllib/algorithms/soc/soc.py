@@ -569,6 +569,7 @@ class SOC(Algorithm):
         # RLlib's version takes the type only as a string; SOC's config may hold the class.
         settings = {key: value for key, value in config.replay_buffer_config.items() if key != "type"}
         settings.setdefault("metrics_num_episodes_for_smoothing", config.metrics_num_episodes_for_smoothing)
+        settings.setdefault("seed", config.seed)
         return replay_buffer_class(config.replay_buffer_config)(**settings)
 
     @override(Algorithm)
