@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from typing import Any
 
 import numpy as np
@@ -31,6 +31,12 @@ def point_of(config: Mapping[str, Any]) -> str:
     return json.dumps(
         {key: value for key, value in config.items() if key not in SEED_KEYS}, sort_keys=True, default=str
     )
+
+
+def finite_mean(values: Iterable[float | None]) -> float:
+    """A point's objective over its seeds: the mean of the finite values, NaN if none (a point ASHA cuts)."""
+    finite = [value for value in values if value is not None and math.isfinite(value)]
+    return float(np.mean(finite)) if finite else float("nan")
 
 
 class PointASHA(FIFOScheduler):
@@ -110,8 +116,7 @@ class PointASHA(FIFOScheduler):
         waiting[trial_id] = value
         if len(waiting) < self._seeds_per_point:
             return
-        finite = [v for v in waiting.values() if v is not None and math.isfinite(v)]
-        mean = float(np.mean(finite)) if finite else float("nan")
+        mean = finite_mean(waiting.values())
         cutoff = self.cutoff(rung)
         if cutoff is not None and not self._sign * mean >= self._sign * cutoff:  # no finite value: cut too
             self._stopped_points.add(point)

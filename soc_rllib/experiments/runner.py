@@ -37,7 +37,7 @@ from soc_rllib.algorithms.threads import set_learner_threads
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.metrics import auc_normalised
 from soc_rllib.experiments.planning import asha_rungs, plan
-from soc_rllib.experiments.point_asha import PointASHA
+from soc_rllib.experiments.point_asha import PointASHA, finite_mean
 from soc_rllib.experiments.report import (
     PARAMS_FILE,
     RESULT_FILE,
@@ -246,8 +246,7 @@ class Carried:
             for rung in rung_steps:
                 reached = [run.first_reached(spec.search.objective, rung) for run in by_seed.values()]
                 if len(reached) == len(spec.seeds) and None not in reached:
-                    finite = [value for value in reached if np.isfinite(value)]
-                    objectives[rung].append(float(np.mean(finite)) if finite else float("nan"))
+                    objectives[rung].append(finite_mean(reached))
         return objectives
 
     def trials_left(self, spec: ExperimentSpec) -> int:
@@ -259,10 +258,12 @@ class Carried:
         if spec.search is None:
             return f"{len(self.runs)} complete trial(s), not rerun"
         starts = len(self.start_points_left(spec))
+        ended_starts = len(spec.search.start_points) - starts
         return (
             f"{len(self.points)} ended point(s) on every seed ({len(self.runs)} trials), not rerun; "
             f"TPE starts from them and samples {self.points_left(spec)} more"
             + (f", {starts} of them the file's start points" if starts else "")
+            + (f"; {ended_starts} of the file's start points ended already and are not trained" if ended_starts else "")
         )
 
 
