@@ -263,7 +263,11 @@ class Carried:
             f"{len(self.points)} ended point(s) on every seed ({len(self.runs)} trials), not rerun; "
             f"TPE starts from them and samples {self.points_left(spec)} more"
             + (f", {starts} of them the file's start points" if starts else "")
-            + (f"; {ended_starts} of the file's start points ended already and are not trained" if ended_starts else "")
+            + (
+                f"; the file's start points that ended already ({ended_starts}) are not trained again"
+                if ended_starts
+                else ""
+            )
         )
 
 

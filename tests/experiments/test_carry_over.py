@@ -297,9 +297,7 @@ def test_a_carried_start_point_is_not_queued_again(tmp_path):
         (trial / "result.json").write_text(json.dumps(line) + "\n")
     carried = carry_over(spec, earlier, resume=False)
     assert carried.start_points_left(spec) == [{"num_options": 2}]
-    assert "2 more, 1 of them the file's start points; 1 of the file's start points ended already" in carried.describe(
-        spec
-    )
+    assert "1 of them the file's start points; the file's start points that ended already (1)" in carried.describe(spec)
     (first,) = first_suggestions(spec, carried, 1)
     assert first["num_options"] == 2, "the start point left comes first; the carried one is not rerun"
 
