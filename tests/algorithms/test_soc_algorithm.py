@@ -282,13 +282,17 @@ def test_a_restored_algorithm_replays_the_buffer_of_the_original(trained_soc, tm
         restored.stop()
 
 
-def test_one_seed_gives_one_run(ray_session):
-    """Sampling, replay draws and updates all follow the config's seed: two builds train alike, loss for loss."""
+@pytest.mark.parametrize("num_env_runners", [0, 1])
+def test_one_seed_gives_one_run(ray_session, num_env_runners):
+    """Sampling, replay draws and updates all follow the config's seed: two builds train alike, loss for loss.
+
+    A remote EnvRunner samples while the Learner trains; each request carries the weights to sample with.
+    """
 
     def losses(seed):
-        algo = fast_config().debugging(seed=seed).build_algo()
+        algo = fast_config().env_runners(num_env_runners=num_env_runners).debugging(seed=seed).build_algo()
         try:
-            results = [algo.train()["learners"][DEFAULT_MODULE_ID] for _ in range(2)]
+            results = [algo.train()["learners"][DEFAULT_MODULE_ID] for _ in range(4)]
         finally:
             algo.stop()
         return [{key: float(value) for key, value in result.items() if key.endswith("_loss")} for result in results]

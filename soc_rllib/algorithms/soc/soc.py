@@ -19,14 +19,16 @@ from __future__ import annotations
 import logging
 import numbers
 import time
+from functools import partial
 from typing import Any
 
 import numpy as np
+import ray
 from ray.rllib.algorithms.algorithm import Algorithm
 from ray.rllib.algorithms.algorithm_config import AlgorithmConfig, NotProvided
 from ray.rllib.connectors.connector_v2 import ConnectorV2
 from ray.rllib.connectors.learner import LearnerConnectorPipeline
-from ray.rllib.core import DEFAULT_MODULE_ID
+from ray.rllib.core import COMPONENT_LEARNER, COMPONENT_RL_MODULE, DEFAULT_MODULE_ID
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 from ray.rllib.execution.rollout_ops import synchronous_parallel_sample
 from ray.rllib.policy.sample_batch import MultiAgentBatch, SampleBatch
@@ -44,6 +46,7 @@ from ray.rllib.utils.metrics import (
     REPLAY_BUFFER_SAMPLE_TIMER,
     SYNCH_WORKER_WEIGHTS_TIMER,
     TIMERS,
+    WEIGHTS_SEQ_NO,
 )
 from ray.rllib.utils.numpy import convert_to_numpy
 from ray.rllib.utils.serialization import deserialize_type
@@ -537,7 +540,10 @@ def train_batch(sequences: dict[str, Any]) -> MultiAgentBatch:
     )
 
 
-def _sample_with_metrics(env_runner) -> tuple[list, dict]:
+def _sample_with_metrics(env_runner, module_state=None) -> tuple[list, dict]:
+    """One fragment and the EnvRunner's metrics, sampled with ``module_state`` (an object ref) when given."""
+    if module_state is not None:
+        env_runner.set_state(ray.get(module_state))
     return env_runner.sample(), env_runner.get_metrics()
 
 
@@ -681,8 +687,12 @@ class SOC(Algorithm):
                 _uses_new_env_runners=True,
                 _return_metrics=True,
             )
+        # Each request carries the Learner's weights as they are when it is sent. RLlib's sync_weights after an
+        # update does not wait and drops a sync while the last is still in flight, so without this which
+        # weights a fragment is sampled with would depend on timing, and one seed would not give one run.
+        request = partial(_sample_with_metrics, module_state=ray.put(self._module_state()))
         # Every healthy EnvRunner without a request in flight (a restored one included) gets one.
-        group.foreach_env_runner_async(_sample_with_metrics, tag=SAMPLE_TAG)
+        group.foreach_env_runner_async(request, tag=SAMPLE_TAG)
         ready = []
         while not ready:
             if group.num_in_flight_async_reqs(SAMPLE_TAG) == 0:
@@ -691,11 +701,16 @@ class SOC(Algorithm):
                 return [], []
             ready = group.fetch_ready_async_reqs(tags=SAMPLE_TAG, timeout_seconds=self.config.sample_timeout_s)
         self._env_runners_lost_since = None
-        group.foreach_env_runner_async(
-            _sample_with_metrics, tag=SAMPLE_TAG, remote_worker_ids=[actor_id for actor_id, _ in ready]
-        )
+        group.foreach_env_runner_async(request, tag=SAMPLE_TAG, remote_worker_ids=[actor_id for actor_id, _ in ready])
         episodes = [episode for _, (fragment, _) in ready for episode in fragment]
         return episodes, [metrics for _, (_, metrics) in ready]
+
+    def _module_state(self) -> dict[str, Any]:
+        """The Learner's module weights and their sequence number, as ``EnvRunner.set_state`` takes them."""
+        state = self.learner_group.get_state(
+            components=f"{COMPONENT_LEARNER}/{COMPONENT_RL_MODULE}", inference_only=True
+        )
+        return {key: state[COMPONENT_LEARNER][key] for key in (COMPONENT_RL_MODULE, WEIGHTS_SEQ_NO)}
 
     def _wait_for_a_restored_env_runner(self) -> None:
         """Raises when no remote EnvRunner is left and none comes back in time; else pauses before the next try."""
