@@ -134,11 +134,14 @@ def test_an_interrupted_optuna_search_resumes_with_every_point_on_every_seed(ray
         params = json.loads((directory / "params.json").read_text())
         lines = [json.loads(line) for line in (directory / "result.json").read_text().splitlines() if line.strip()]
         assert lines[-1][keys.ENV_STEPS] >= BUDGET
-        steps = [line[keys.ENV_STEPS] for line in lines]
-        returns = [line[keys.EVAL_RETURN] for line in lines]
-        # The objective at each report is the normalised AUC of the curve so far.
-        for n, line in enumerate(lines, start=1):
-            assert line[keys.AUC_TO_DATE] == pytest.approx(auc_normalised(steps[:n], returns[:n], steps[n - 1]))
+        # The objective at each report is the normalised AUC of the trial's curve so far. An attempt cut off
+        # by the interruption leaves its lines in result.json; the attempt that goes on starts from its last
+        # checkpoint (or from nothing), and its count of evaluations says which of the earlier points it kept.
+        curve = []
+        for line in lines:
+            curve = curve[: line[keys.EVALUATIONS] - 1] + [(line[keys.ENV_STEPS], line[keys.EVAL_RETURN])]
+            steps, returns = zip(*curve, strict=True)
+            assert line[keys.AUC_TO_DATE] == pytest.approx(auc_normalised(steps, returns, steps[-1]))
         seed = params["run"]["seeds"][params["__trial_index__"]]
         points.setdefault(json.dumps(params["search"], sort_keys=True), []).append(seed)
     assert sorted(map(sorted, points.values())) == [[0, 1], [0, 1]]  # two sampled points, each on both seeds
