@@ -5,8 +5,10 @@ trial: its row, seed and whether two options each own a sub-task) and tables, pe
 (the screens' seeds, the confirmations' seeds), which seeds divide under which row. Records of one row name in
 several files of a family (one setting run on some seeds in one section, the others in another) are one row. Rows that ran every seed of their family are the blocks of
 Cochran's Q test, the seeds its treatments: under the null, within each row, which of its seeds divide does not
-depend on the seed. Its p-value is a permutation test's (each row's outcomes shuffled among its seeds), since
-the blocks are few and small; the chi-square approximation is printed beside it.
+depend on the seed. The same test with rows and seeds swapped asks whether the row matters within each seed.
+Its p-value is a permutation test's (each block's outcomes shuffled among the treatments), since the blocks are
+few and small; the chi-square approximation is printed beside it. ``--seeds`` names another family (a study
+of its own, such as the initialisation study's rows ``SOC init N``).
 
     python benchmarks/division_by_seed.py benchmarks/results/options_study/*_subtasks.json \\
         --out benchmarks/results/options_study/division_by_seed.md
@@ -85,19 +87,38 @@ def family_summary(rows: dict[str, dict[int, bool]], seeds: tuple[int, ...]) -> 
         "complete_rows": complete,
     }
     if len(complete) >= 2:
-        q = cochran_q(outcomes)
-        summary["cochran_q"] = q
-        summary["chi2_p"] = float(stats.chi2.sf(q, len(seeds) - 1)) if np.isfinite(q) else None
-        summary["permutation_p"] = permutation_p(outcomes)
+        summary["seed_test"] = q_test(outcomes)  # seeds as treatments: does the seed matter, row by row?
+        summary["row_test"] = q_test(outcomes.T)  # rows as treatments: does the row matter, seed by seed?
     return summary
+
+
+def q_test(outcomes: np.ndarray) -> dict[str, float | None]:
+    """Cochran's Q of ``outcomes [blocks, treatments]``, its chi-square and permutation p-values."""
+    q = cochran_q(outcomes)
+    finite = bool(np.isfinite(q))
+    return {
+        "q": q if finite else None,
+        "df": outcomes.shape[1] - 1,
+        "chi2_p": float(stats.chi2.sf(q, outcomes.shape[1] - 1)) if finite else None,
+        "permutation_p": permutation_p(outcomes) if finite else None,
+    }
+
+
+def test_line(name: str, test: dict) -> str:
+    if test["q"] is None:
+        return f"{name}: every block alike, nothing to compare."
+    return (
+        f"{name}: Q = {test['q']:.2f} (df {test['df']}), permutation p = {test['permutation_p']:.4f}, "
+        f"chi-square p = {test['chi2_p']:.4f}."
+    )
 
 
 def markdown(summaries: dict[str, dict[str, dict]]) -> str:
     lines = [
-        "Which seeds divide DoorKey under which row of the options study (`option_subtasks.py`'s `divides`: two",
-        "options each own a sub-task, > 50% of its steps). Y divides, n does not. Cochran's Q over the rows that ran",
-        f"every seed of the family; its p-value from {PERMUTATIONS:,} shuffles of each row's outcomes among its seeds",
-        "(the chi-square approximation beside it).",
+        "Which seeds divide DoorKey under which row (`option_subtasks.py`'s `divides`: two options each own a",
+        "sub-task, > 50% of its steps). Y divides, n does not. Cochran's Q over the rows that ran every seed of the",
+        f"family, both ways round; its p-value from {PERMUTATIONS:,} shuffles of each block's outcomes among the",
+        "treatments (the chi-square approximation beside it).",
     ]
     for algorithm, families in summaries.items():
         for family, summary in families.items():
@@ -115,14 +136,18 @@ def markdown(summaries: dict[str, dict[str, dict]]) -> str:
                 for s in seeds
             ]
             lines.append("| **rows that divide** | " + " | ".join(shares) + " |")
-            if "cochran_q" in summary:
+            if "seed_test" in summary:
+                rows = len(summary["complete_rows"])
                 lines += [
                     "",
-                    (
-                        f"Cochran's Q over the {len(summary['complete_rows'])} rows with every seed: "
-                        f"Q = {summary['cochran_q']:.2f} (df {len(seeds) - 1}), permutation p = "
-                        f"{summary['permutation_p']:.4f}, chi-square p = {summary['chi2_p']:.4f}."
+                    f"Over the {rows} rows with every seed:",
+                    "",
+                    "- "
+                    + test_line(
+                        "the seed, within each row (seeds as treatments, rows as blocks)", summary["seed_test"]
                     ),
+                    "- "
+                    + test_line("the row, within each seed (rows as treatments, seeds as blocks)", summary["row_test"]),
                 ]
             else:
                 lines += ["", "Fewer than two rows ran every seed: no test."]
@@ -133,11 +158,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("files", nargs="+", type=Path, help="option_subtasks.py JSON files")
     parser.add_argument("--out", type=Path, required=True, help="Markdown; the JSON goes beside it")
+    parser.add_argument("--seeds", help="one family of these comma-separated seeds instead of the study's two")
+    parser.add_argument("--family", default="these seeds", help="the --seeds family's name in the tables")
     args = parser.parse_args()
+    families_seeds = {args.family: tuple(int(seed) for seed in args.seeds.split(","))} if args.seeds else SEED_FAMILIES
     records = [record for path in args.files for record in json.loads(path.read_text())]
     summaries = {}
     for algorithm, rows in division_table(records).items():
-        families = {name: family_summary(rows, seeds) for name, seeds in SEED_FAMILIES.items()}
+        families = {name: family_summary(rows, seeds) for name, seeds in families_seeds.items()}
         summaries[algorithm] = {name: summary for name, summary in families.items() if summary is not None}
     text = markdown(summaries)
     args.out.write_text(text)

@@ -333,6 +333,27 @@ def test_one_seed_draws_one_sequence_of_starts_and_the_state_carries_the_generat
 
 
 @pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])
+def test_init_seed_alone_decides_the_initial_weights_and_leaves_the_global_generator_alone(config_cls):
+    def weights(global_seed, **training):
+        torch.manual_seed(global_seed)
+        module = build_module(config_cls, **training)
+        after = torch.rand(3)  # what the run's own generator draws next
+        return {k: v.clone() for k, v in module.state_dict().items()}, after
+
+    seeded_a, after_a = weights(0, init_seed=7)
+    seeded_b, after_b = weights(1, init_seed=7)
+    assert all(torch.equal(seeded_a[k], seeded_b[k]) for k in seeded_a), "one init_seed, one set of weights"
+    other, _ = weights(0, init_seed=8)
+    assert any(not torch.equal(seeded_a[k], other[k]) for k in seeded_a)
+    unseeded, after_unseeded = weights(0)
+    assert any(not torch.equal(seeded_a[k], unseeded[k]) for k in seeded_a), "without it the run's seed draws them"
+    # The weights' draws do not move the run's generator: what it draws next is what it would without a module.
+    torch.manual_seed(0)
+    np.testing.assert_array_equal(after_a, torch.rand(3))
+    assert not torch.equal(after_a, after_b) and not torch.equal(after_a, after_unseeded)
+
+
+@pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])
 def test_beta_is_recurrent_and_starts_from_zeros(config_cls):
     module = build_module(config_cls)
     obs = np.stack([make_env(MINIGRID).reset(seed=i)[0] for i in range(3)])

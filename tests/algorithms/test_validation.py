@@ -46,6 +46,7 @@ def test_every_config_refuses_a_bad_discount_clip_or_lr_in_the_same_words(config
         (SOCConfig().training(num_options=2.0), "num_options must be an integer >= 1, got 2.0"),
         (SOCConfig().training(replay_buffer_config={"capacity": "1e6"}), "must be an integer >= 1 (env steps)"),
         (SOCConfig().training(store_buffer_in_checkpoints=1), "store_buffer_in_checkpoints must be True or False"),
+        (OCConfig().training(init_seed=-1), "init_seed must be an integer >= 0 (or None to draw the weights from"),
         (A2CConfig().training(core="rim", top_k=True), "top_k must be an integer in [1, num_mechanisms=4], got True"),
     ],
 )

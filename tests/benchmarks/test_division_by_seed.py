@@ -43,7 +43,7 @@ def test_rows_are_split_by_algorithm_and_seed_family_and_a_row_met_twice_must_ag
     assert table == {"SOC": {"SOC a": {100: True, 101: False, 0: True}}, "OC": {"OC a": {100: False}}}
     screen = family_summary(table["SOC"], (100, 101, 102))
     assert screen["rows"] == {"SOC a": {"100": True, "101": False}}
-    assert screen["complete_rows"] == [] and "cochran_q" not in screen, "a row short of a seed is not a block"
+    assert screen["complete_rows"] == [] and "seed_test" not in screen, "a row short of a seed is not a block"
     assert screen["divides_share"] == {"100": 1.0, "101": 0.0, "102": None}
     assert family_summary(table["SOC"], (0, 1))["rows"] == {"SOC a": {"0": True}}
     with pytest.raises(ValueError, match="recorded twice"):
@@ -59,8 +59,20 @@ def test_the_script_writes_the_table_and_the_test(tmp_path, capsys, monkeypatch)
     main()
     written = json.loads(out.with_suffix(".json").read_text())
     screen = written["SOC"]["screen (DoorKey-5x5, 100k)"]
-    # Treatment sums (3, 1, 1), block sums (1, 2, 2), 5 in all: Q = 2 (3 * 11 - 25) / (15 - 9) = 8/3.
-    assert screen["cochran_q"] == pytest.approx(8 / 3)
+    # Seeds as treatments: sums (3, 1, 1), blocks (1, 2, 2), 5 in all: Q = 2 (3 * 11 - 25) / (15 - 9) = 8/3.
+    assert screen["seed_test"]["q"] == pytest.approx(8 / 3)
+    # Rows as treatments: sums (1, 2, 2), blocks (3, 1, 1): Q = 2 (3 * 9 - 25) / (15 - 11) = 1.
+    assert screen["row_test"]["q"] == pytest.approx(1.0)
     assert screen["divides_share"] == {"100": 1.0, "101": pytest.approx(1 / 3), "102": pytest.approx(1 / 3)}
     assert "| SOC b | Y | n | Y |" in out.read_text()
     assert "Q = 2.67 (df 2)" in capsys.readouterr().out
+
+    # Another family by name: seed 103 is in it, and a row without it is no block.
+    records.append(record("SOC a", 103, True))
+    (tmp_path / "x_subtasks.json").write_text(json.dumps(records))
+    monkeypatch.setattr(
+        sys, "argv", ["d.py", str(tmp_path / "x_subtasks.json"), "--out", str(out), "--seeds", "100,101,102,103"]
+    )
+    main()
+    family = json.loads(out.with_suffix(".json").read_text())["SOC"]["these seeds"]
+    assert family["complete_rows"] == ["SOC a"] and "seed_test" not in family

@@ -105,6 +105,7 @@ MODULE_SETTINGS = (
     "target_option_duration",
     "termination_bias_init",
     "option_diversity",
+    "init_seed",
 )
 """The training settings the RLModule builds or acts from, passed to it through ``model_config``."""
 OPTION_VALUES = ("max", "policy")
@@ -204,6 +205,7 @@ class SOCConfig(AlgorithmConfig):
         self.num_steps_sampled_before_learning_starts = 1000
         self.replay_buffer_config = {"type": SequenceEpisodeReplayBuffer, "capacity": 100_000}
         self.reset_interval_env_steps = None
+        self.init_seed = None
         # A resumed trial continues on the buffer it had, not on a fresh warm-up (README: checkpoint sizes).
         self.store_buffer_in_checkpoints = True
         # Sampling: 8 envs x 100 steps per request to the EnvRunner; shorter fragments
@@ -270,6 +272,7 @@ class SOCConfig(AlgorithmConfig):
         num_steps_sampled_before_learning_starts: int = NotProvided,
         store_buffer_in_checkpoints: bool = NotProvided,
         reset_interval_env_steps: int | None = NotProvided,
+        init_seed: int | None = NotProvided,
         **kwargs,
     ) -> SOCConfig:
         """Sets SOC's training settings.
@@ -355,6 +358,12 @@ class SOCConfig(AlgorithmConfig):
                 a fresh initialisation with fresh optimiser state, the replay buffer and a
                 learned alpha or margin kept: the resets that let high replay ratios keep
                 learning (Nikishin et al. 2022; D'Oro et al. 2023). Not in the thesis.
+            init_seed: None (default): the networks' initial weights are drawn from the
+                run's ``seed`` like everything else; an integer: they are drawn from it
+                alone, while the environments, actions, options and replay still follow
+                ``seed``, so that one run's initialisation can be tried on another run's
+                environments (options_study.md: does the seed's initialisation decide
+                whether SOC's options divide a task?). Resets draw from the run's seed.
         """
         keywords = dict(locals())
         super().training(**kwargs)
@@ -461,6 +470,8 @@ class SOCConfig(AlgorithmConfig):
         check_bool(self, "option_diversity_centred")
         if self.reset_interval_env_steps is not None:
             check_int(self, "reset_interval_env_steps", low=1, unit="env steps, or None never to reset")
+        if self.init_seed is not None:
+            check_int(self, "init_seed", low=0, unit="or None to draw the weights from seed")
         if replay_buffer_class(self.replay_buffer_config) is None:
             fail(
                 self,

@@ -89,6 +89,16 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
 
     @override(TorchRLModule)
     def setup(self) -> None:
+        init_seed = self.model_config.get("init_seed")
+        if init_seed is None:
+            self._build_networks()
+            return
+        # The weights from init_seed alone; the global generator goes on as if nothing had been drawn.
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(init_seed)
+            self._build_networks()
+
+    def _build_networks(self) -> None:
         cfg = self.model_config
         self.num_options = cfg["num_options"]
         self.discrete = isinstance(self.action_space, gym.spaces.Discrete)
