@@ -13,6 +13,8 @@ interrupted one from scratch, so that its seconds start from zero.
 
     python benchmarks/time_to_solve.py              # every row and seed: hours
     python benchmarks/time_to_solve.py --resume     # after an interruption
+    python benchmarks/time_to_solve.py --rows-from tune_configs/levers_doorkey.yaml --rows "SOC preset,SOC replay 64" \\
+        --seeds 0,1,2,3,4 --out benchmarks/results/time_to_solve_levers   # another file's rows, this protocol
     python benchmarks/time_to_solve.py --rows SOC,PPO-MiniGrid --seeds 0 --budget-scale 0.01 \\
         --env MiniGrid-Empty-5x5-v0 --eval-interval 1000 --eval-episodes 5 --out /tmp/tts   # a smoke run
 """
@@ -45,8 +47,8 @@ REPO = Path(__file__).resolve().parents[1]
 SPEC = REPO / "tune_configs" / "time_to_solve.yaml"
 RESULTS_JSON = "time_to_solve.json"
 RESULTS_MD = "time_to_solve.md"
-ROW_BUDGETS = {"SOC": 500_000, "OC": 500_000, "PPO-MiniGrid": 300_000}
-"""Env steps per run of each row (an algorithm label of ``SPEC``): PPO reached 0.9 at 74k in the design's run."""
+ALGORITHM_BUDGETS = {"SOC": 500_000, "OC": 500_000, "PPO-MiniGrid": 300_000}
+"""Env steps per run of a row of each algorithm (its ``name`` in the file): PPO reached 0.9 at 74k in the design's run."""
 ENV_RUNNER_SETTINGS = ("num_env_runners", "num_envs_per_env_runner")
 SOC_SETTINGS = ("lr", "gamma", "alpha", "num_options", "td_lambda", "tau", "replay_ratio")
 SHOWN_SETTINGS = {
@@ -54,7 +56,19 @@ SHOWN_SETTINGS = {
     "OC": (*SOC_SETTINGS, "state_abstraction"),
     "PPO-MiniGrid": tuple(MINIGRID_PPO_TRAINING),
 }
-"""The settings of each row the table names, read from the config a run trains."""
+"""The settings the table names for each algorithm's rows, read from the config a run trains."""
+
+
+def file_rows(document: dict[str, Any]) -> dict[str, str]:
+    """``{row label: algorithm name}`` of an experiment file, in its order (a bare name is its own label)."""
+    rows = {}
+    for entry in document["algorithms"]:
+        name = entry if isinstance(entry, str) else entry["name"]
+        rows[name if isinstance(entry, str) else entry.get("label", name)] = name
+    unknown = sorted({name for name in rows.values() if name not in ALGORITHM_BUDGETS})
+    if unknown:
+        raise ValueError(f"no budget for {unknown}; rows of {', '.join(ALGORITHM_BUDGETS)} only")
+    return rows
 
 
 def run_document(
@@ -166,7 +180,7 @@ def markdown(results: dict[str, Any], rows: list[str], seeds: list[int]) -> str:
     """
     protocol = results["protocol"]
     runs = results["runs"]
-    rows = [row for row in ROW_BUDGETS if row in rows or any(run["row"] == row for run in runs)]
+    rows = [*rows, *dict.fromkeys(run["row"] for run in runs if run["row"] not in rows)]
     seeds = sorted({*seeds, *(run["seed"] for run in runs)})
     target = protocol["target"]
     machines = sorted({json.dumps(run["machine"], sort_keys=True) for run in runs})
@@ -174,7 +188,9 @@ def markdown(results: dict[str, Any], rows: list[str], seeds: list[int]) -> str:
         f"# Time to solve {protocol['env']}: first evaluation return >= {target}",
         "",
         (
-            f"Protocol (`{protocol['spec']}`, run by `benchmarks/time_to_solve.py`): every (row, seed) is a Tune "
+            f"Protocol (`{protocol['spec']}`"
+            + (f", with the rows of `{protocol['rows_from']}`" if protocol.get("rows_from") else "")
+            + ", run by `benchmarks/time_to_solve.py`): every (row, seed) is a Tune "
             "experiment of its own, run one after another on one machine; each evaluates "
             f"{protocol['eval_episodes']} episodes every {protocol['eval_interval_env_steps']:,} env steps, "
             f"{'actions (and options, terminations) sampled as in training' if protocol['eval_explore'] else 'greedy'}"
@@ -239,13 +255,13 @@ def machine() -> dict[str, Any]:
     }
 
 
-def settings_of(spec_path: Path, row: str) -> tuple[str, dict[str, Any]]:
+def settings_of(spec_path: Path, algorithm: str) -> tuple[str, dict[str, Any]]:
     """How the row's config is made and the settings the table names, read from the run's own config."""
     spec = load_spec(spec_path)
     (trial,) = spec.trials
     config = build_algorithm_config(trial, resources=spec.resources, eval_episodes=spec.eval_episodes)
     made = f"{type(config).__name__}.from_preset({trial.preset!r})" if trial.preset else f"{type(config).__name__}()"
-    names = (*SHOWN_SETTINGS.get(row, ()), *ENV_RUNNER_SETTINGS)
+    names = (*SHOWN_SETTINGS.get(algorithm, ()), *ENV_RUNNER_SETTINGS)
     return made, {name: getattr(config, name) for name in names}
 
 
@@ -264,7 +280,9 @@ def write_results(results: dict[str, Any], out: Path, rows: list[str], seeds: li
     (out / RESULTS_MD).write_text(markdown(results, rows, seeds))
 
 
-def train_one(document: dict[str, Any], row: str, seed: int, storage: Path, resume: bool) -> dict[str, Any] | None:
+def train_one(
+    document: dict[str, Any], row: str, algorithm: str, seed: int, storage: Path, resume: bool
+) -> dict[str, Any] | None:
     """Runs one (row, seed) with the Tune runner; its record, or None when the trial failed."""
     name = document["name"]
     experiment_dir = storage / name
@@ -276,7 +294,7 @@ def train_one(document: dict[str, Any], row: str, seed: int, storage: Path, resu
     storage.mkdir(parents=True, exist_ok=True)
     spec_path = storage / f"{name}.yaml"
     spec_path.write_text(yaml.safe_dump(document, sort_keys=False))
-    made, settings = settings_of(spec_path, row)
+    made, settings = settings_of(spec_path, algorithm)
     load_average = os.getloadavg()[0]
     started = time.perf_counter()
     summary = run_experiment(spec_path, storage=storage)
@@ -301,10 +319,13 @@ def train_one(document: dict[str, Any], row: str, seed: int, storage: Path, resu
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rows", default=",".join(ROW_BUDGETS), help=f"comma-separated, of {', '.join(ROW_BUDGETS)}")
+    parser.add_argument(
+        "--rows-from", type=Path, help=f"take the rows (algorithms) of this experiment file; the rest is {SPEC.name}'s"
+    )
+    parser.add_argument("--rows", help="comma-separated algorithm labels (default: every row)")
     parser.add_argument("--seeds", default="0,1,2", help="comma-separated")
     parser.add_argument("--budget-scale", type=float, default=1.0, help="multiplies every row's budget (smoke runs)")
-    parser.add_argument("--env", help=f"another environment than {SPEC.name}'s (the presets stay)")
+    parser.add_argument("--env", help="another environment than the file's (the presets stay)")
     parser.add_argument("--eval-interval", type=int, help="env steps between evaluations (default: the file's)")
     parser.add_argument("--eval-episodes", type=int, help="episodes per evaluation (default: the file's)")
     parser.add_argument("--target", type=float, default=0.8)
@@ -313,19 +334,25 @@ def main() -> None:
     parser.add_argument("--storage", type=Path, help="Tune's experiment directories (default: results/time_to_solve)")
     args = parser.parse_args()
 
-    rows = args.rows.split(",")
-    unknown = [row for row in rows if row not in ROW_BUDGETS]
+    document = yaml.safe_load(SPEC.read_text())
+    if args.rows_from:
+        document["algorithms"] = yaml.safe_load(args.rows_from.read_text())["algorithms"]
+    try:
+        algorithms = file_rows(document)
+    except ValueError as error:
+        parser.error(f"{args.rows_from or SPEC}: {error}")
+    rows = args.rows.split(",") if args.rows else list(algorithms)
+    unknown = [row for row in rows if row not in algorithms]
     if unknown:
-        parser.error(f"unknown rows {unknown}; allowed: {', '.join(ROW_BUDGETS)}")
+        parser.error(f"unknown rows {unknown}; allowed: {', '.join(algorithms)}")
     seeds = [int(seed) for seed in args.seeds.split(",")]
     storage = (args.storage or REPO / "results" / "time_to_solve").resolve()
-    document = yaml.safe_load(SPEC.read_text())
     documents = {
         (row, seed): run_document(
             document,
             row,
             seed,
-            max(1, round(ROW_BUDGETS[row] * args.budget_scale)),
+            max(1, round(ALGORITHM_BUDGETS[algorithms[row]] * args.budget_scale)),
             env=args.env,
             eval_interval=args.eval_interval,
             eval_episodes=args.eval_episodes,
@@ -337,6 +364,7 @@ def main() -> None:
     first = next(iter(documents.values()))
     protocol = {
         "spec": str(SPEC.relative_to(REPO)),
+        **({"rows_from": str(args.rows_from)} if args.rows_from else {}),
         "env": first["environments"][0]["name"],
         "target": args.target,
         "eval_interval_env_steps": first["evaluation"]["interval_env_steps"],
@@ -357,7 +385,7 @@ def main() -> None:
     for (row, seed), run_doc in documents.items():
         if (row, seed) in done:
             continue
-        record = train_one(run_doc, row, seed, storage, args.resume)
+        record = train_one(run_doc, row, algorithms[row], seed, storage, args.resume)
         if record is None:
             failed.append(f"{row} seed {seed}")
             continue

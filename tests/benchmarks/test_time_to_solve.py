@@ -55,7 +55,24 @@ def test_a_run_file_is_the_protocol_cut_to_one_row_and_seed_and_it_validates():
         10_000,
         20,
     )
-    assert set(time_to_solve.ROW_BUDGETS) == set(load_spec(time_to_solve.SPEC).algorithm_labels)
+    assert list(time_to_solve.file_rows(document)) == list(load_spec(time_to_solve.SPEC).algorithm_labels)
+
+
+def test_another_file_names_its_rows_by_label_and_each_row_takes_its_algorithms_budget():
+    document = yaml.safe_load((time_to_solve.REPO / "tune_configs" / "levers_doorkey.yaml").read_text())
+    rows = time_to_solve.file_rows(document)
+    assert rows["SOC replay 64"] == "SOC" and next(iter(rows)) == "SOC preset"
+    spec = parse_spec(time_to_solve.run_document(document, "SOC replay 64", 3, 500_000, target=0.8))
+    (trial,) = spec.trials
+    assert (trial.algorithm_name, trial.seed, spec.budget_env_steps, spec.eval_stop_at_return) == (
+        "SOC",
+        3,
+        500_000,
+        0.8,
+    )
+    assert trial.training["replay_ratio"] == 64, "the row's own settings come with it"
+    with pytest.raises(ValueError, match=r"no budget for \['A2C'\]"):
+        time_to_solve.file_rows({"algorithms": ["SOC", {"name": "A2C", "label": "a"}]})
 
 
 def run(row, seed, points, budget=500_000):
@@ -99,7 +116,13 @@ def test_the_table_gives_mean_and_std_over_the_seeds_that_reached_and_names_the_
     assert "| mean ± std | none of 3 reached |" in oc
     assert "| 1 | not run (`--resume` runs it) |" in oc
     assert "## PPO-MiniGrid" not in text  # neither asked for nor run
+    # Rows in the order asked for, then those only earlier runs have.
+    text = time_to_solve.markdown(results, ["OC"], [0, 1, 2])
+    assert text.index("## OC") < text.index("## SOC")
     assert "x86_64, 2 cores, torch 2.13.0" in text and "SOC seed 2 2.0, 30 s" in text
+    assert "with the rows of" not in text
+    results["protocol"]["rows_from"] = "tune_configs/levers_doorkey.yaml"
+    assert "with the rows of `tune_configs/levers_doorkey.yaml`" in time_to_solve.markdown(results, ["SOC"], [0])
 
 
 def test_a_resume_with_another_protocol_is_refused(tmp_path):
