@@ -135,6 +135,11 @@ def curve_of(records) -> list[dict[str, float]]:
     ]
 
 
+def ended(curve: list[dict[str, float]], budget: int, target: float) -> bool:
+    """Whether a run's curve is that of a run that ended: at its first evaluation at the target, or at its budget."""
+    return bool(curve) and (curve[-1]["env_steps"] >= budget or first_reaching(curve, target) is not None)
+
+
 def row_table(runs: list[dict[str, Any]], seeds: list[int], target: float) -> list[str]:
     """The table of one row: a line per seed (reached, not reached within its budget, or not run) and the mean."""
     by_seed = {run["seed"]: run for run in runs}
@@ -303,13 +308,18 @@ def train_one(
         print(f"{name}: the trial failed (see {experiment_dir}); --resume reruns it", flush=True)
         return None
     (run,) = load_experiment(experiment_dir).runs
+    curve = curve_of(run.records)
+    if not ended(curve, document["budget_env_steps"], document["evaluation"]["stop_at_return"]):
+        # Tune returns without an error when it is stopped (Ctrl-C): what ran is no result, and no other run starts.
+        reached = f"{curve[-1]['env_steps']:,.0f} env steps" if curve else "no evaluation"
+        sys.exit(f"{name}: stopped before its end ({reached}); the finished runs are kept, --resume reruns it")
     return {
         "row": row,
         "seed": seed,
         "config": made,
         "settings": settings,
         "budget_env_steps": document["budget_env_steps"],
-        "curve": curve_of(run.records),
+        "curve": curve,
         "driver_seconds": driver_seconds,
         "load_average": load_average,
         "machine": machine(),

@@ -26,6 +26,13 @@ def test_the_first_evaluation_at_the_target_counts_every_evaluation_before_it():
     assert time_to_solve.first_reaching([], 0.8) is None
 
 
+def test_a_run_ends_at_the_target_or_its_budget_and_a_stopped_one_has_not_ended():
+    assert time_to_solve.ended(curve((10_000, 0.2, 30, 5), (20_000, 0.85, 60, 6)), 500_000, 0.8)
+    assert time_to_solve.ended(curve((500_000, 0.2, 30, 5)), 500_000, 0.8), "the budget ends a run that never reached"
+    assert not time_to_solve.ended(curve((10_000, 0.2, 30, 5)), 500_000, 0.8), "stopped on the way"
+    assert not time_to_solve.ended([], 500_000, 0.8), "stopped before its first evaluation"
+
+
 def test_a_run_file_is_the_protocol_cut_to_one_row_and_seed_and_it_validates():
     document = yaml.safe_load(time_to_solve.SPEC.read_text())
     run = time_to_solve.run_document(
