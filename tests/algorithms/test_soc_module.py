@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from ray.rllib.core import DEFAULT_MODULE_ID
 from ray.rllib.core.columns import Columns
+from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 from ray.rllib.env.single_agent_episode import SingleAgentEpisode
 
@@ -351,6 +353,10 @@ def test_init_seed_alone_decides_the_initial_weights_and_leaves_the_global_gener
     torch.manual_seed(0)
     np.testing.assert_array_equal(after_a, torch.rand(3))
     assert not torch.equal(after_a, after_b) and not torch.equal(after_a, after_unseeded)
+    # A network reset builds a fresh module from the module's own spec (SOCTorchLearner.reset_networks): from init_seed.
+    learners_module = build_module(config_cls, init_seed=7).as_multi_rl_module()
+    fresh = MultiRLModuleSpec.from_module(learners_module).build()[DEFAULT_MODULE_ID]
+    assert all(torch.equal(seeded_a[k], v) for k, v in fresh.state_dict().items())
 
 
 @pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])

@@ -363,7 +363,9 @@ class SOCConfig(AlgorithmConfig):
                 alone, while the environments, actions, options and replay still follow
                 ``seed``, so that one run's initialisation can be tried on another run's
                 environments (options_study.md: does the seed's initialisation decide
-                whether SOC's options divide a task?). Resets draw from the run's seed.
+                whether SOC's options divide a task?). A network reset
+                (``reset_interval_env_steps``) builds a fresh module, so it too starts
+                from these weights.
         """
         keywords = dict(locals())
         super().training(**kwargs)
