@@ -59,12 +59,16 @@ SHOWN_SETTINGS = {
 """The settings the table names for each algorithm's rows, read from the config a run trains."""
 
 
+def entry_name_and_label(entry: str | dict[str, Any]) -> tuple[str, str]:
+    """An ``algorithms`` entry's algorithm name and row label (a bare name is its own label)."""
+    if isinstance(entry, str):
+        return entry, entry
+    return entry["name"], entry.get("label", entry["name"])
+
+
 def file_rows(document: dict[str, Any]) -> dict[str, str]:
-    """``{row label: algorithm name}`` of an experiment file, in its order (a bare name is its own label)."""
-    rows = {}
-    for entry in document["algorithms"]:
-        name = entry if isinstance(entry, str) else entry["name"]
-        rows[name if isinstance(entry, str) else entry.get("label", name)] = name
+    """``{row label: algorithm name}`` of an experiment file, in its order."""
+    rows = {label: name for name, label in map(entry_name_and_label, document["algorithms"])}
     unknown = sorted({name for name in rows.values() if name not in ALGORITHM_BUDGETS})
     if unknown:
         raise ValueError(f"no budget for {unknown}; rows of {', '.join(ALGORITHM_BUDGETS)} only")
@@ -86,11 +90,7 @@ def run_document(
 
     ``target`` replaces the file's ``evaluation.stop_at_return``: the run ends at its first evaluation there.
     """
-    (algorithm,) = [
-        entry
-        for entry in document["algorithms"]
-        if (entry if isinstance(entry, str) else entry.get("label", entry["name"])) == row
-    ]
+    (algorithm,) = [entry for entry in document["algorithms"] if entry_name_and_label(entry)[1] == row]
     (environment,) = document["environments"]
     if env is not None:
         environment = {**environment, "name": env, "label": env}
