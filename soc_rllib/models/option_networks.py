@@ -41,6 +41,7 @@ class OptionPolicy(nn.Module):
         comm_num_heads: int,
         comm_key_size: int,
         sharing: tuple[str, ...] = (),
+        mechanism_selection: str = "top_k",
     ) -> None:
         super().__init__()
         self.num_options = num_options
@@ -59,6 +60,7 @@ class OptionPolicy(nn.Module):
                 joint_p="JointP" in sharing,
                 sep_v="SepV" in sharing,
                 sep_comm="SepComm" in sharing,
+                selection=mechanism_selection,
                 comm_num_heads=comm_num_heads,
                 comm_key_size=comm_key_size,
             )

@@ -18,6 +18,14 @@ through multi-head attention with a residual. Inactive mechanisms keep ``h`` and
 ``c`` bit-exactly and get no gradient from the step (``torch.where`` blocks the
 path through their new values).
 
+``selection="sampled"`` (not in the thesis) draws the option selector's active set
+afresh at every step instead: k mechanisms without replacement, with probabilities
+``softmax(W^P[omega])`` (Gumbel top-k), each active one reading its score renormalised
+over the active set. Under the fixed top-k, an inactive mechanism's logit moves only
+through the softmax's normalisation, and training never changes which mechanisms an
+option reads (``benchmarks/results/state_abstraction.md``); sampled, every mechanism
+is sometimes active and its logit moves by how much it helps beside the others drawn.
+
 Ablations of thesis Fig. 5-9: ``joint_p`` (one ``W^P`` row shared by all options),
 ``sep_v`` (a ``W^V`` per option), ``sep_comm`` (communication weights per option).
 
@@ -50,12 +58,14 @@ from soc_rllib.models.layers import (
 )
 from soc_rllib.models.option_rim_recurrence import OptionRIMRecurrence
 
-__all__ = ["SELECTORS", "RIMCell", "RIMState"]
+__all__ = ["MECHANISM_SELECTIONS", "SELECTORS", "RIMCell", "RIMState"]
 
 RIMState = LSTMState
 """``(h, c)``, each ``[B, K, H]``: hidden and cell state of every mechanism."""
 
 SELECTORS = ("option", "standard")
+MECHANISM_SELECTIONS = ("top_k", "sampled")
+"""How the option selector picks its active mechanisms: the top-k of ``W^P[omega]`` (thesis eq. 3.21), or k drawn."""
 
 
 class RIMCell(nn.Module):
@@ -78,6 +88,8 @@ class RIMCell(nn.Module):
         joint_p: JointP ablation: one ``W^P`` row (``[1, K]``) shared by all options.
         sep_v: SepV ablation: one ``W^V`` per option, chosen per sample by the option.
         sep_comm: SepComm ablation: communication weights per option, chosen per sample.
+        selection: the option selector's active set: ``"top_k"`` (thesis eq. 3.21) or
+            ``"sampled"`` (drawn at every step, see the module's docstring).
 
     ``forward`` returns ``(output [B, K*H], (h, c), info)``; ``info`` holds
     ``"active"`` ``[B, K]`` bool, ``"scores"`` ``[B, K]`` (option selector:
@@ -101,6 +113,7 @@ class RIMCell(nn.Module):
         joint_p: bool = False,
         sep_v: bool = False,
         sep_comm: bool = False,
+        selection: str = "top_k",
     ) -> None:
         super().__init__()
         input_size = check_positive("input_size", input_size)
@@ -111,6 +124,8 @@ class RIMCell(nn.Module):
         top_k = int(top_k)
         if selector not in SELECTORS:
             raise ValueError(f"selector must be one of {SELECTORS}, got {selector!r}")
+        if selection not in MECHANISM_SELECTIONS:
+            raise ValueError(f"selection must be one of {MECHANISM_SELECTIONS}, got {selection!r}")
         value_size = check_positive("value_size", value_size)
         input_key_size = check_positive("input_key_size", input_key_size)
         comm_num_heads = check_positive("comm_num_heads", comm_num_heads)
@@ -123,6 +138,8 @@ class RIMCell(nn.Module):
                 raise ValueError("num_options is required by selector='option' (the rows of W^P)")
             num_options = check_positive("num_options", num_options)
         else:
+            if selection != "top_k":
+                raise ValueError(f"selection={selection!r} is the option selector's and needs selector='option'")
             for name, flag in (("joint_p", joint_p), ("sep_v", sep_v), ("sep_comm", sep_comm)):
                 if flag:
                     raise ValueError(
@@ -144,6 +161,7 @@ class RIMCell(nn.Module):
         self.joint_p = joint_p
         self.sep_v = sep_v
         self.sep_comm = sep_comm
+        self.selection = selection
 
         k = num_mechanisms
         if selector == "option":
@@ -188,7 +206,8 @@ class RIMCell(nn.Module):
         """Per option: scores ``softmax(W^P)`` ``[O, K]`` and the active mask ``[O, K]``.
 
         The option selector's choice depends on the option only, so this table is the
-        whole selection (thesis Fig. 5-5, mechanism selection per option).
+        whole selection (thesis Fig. 5-5, mechanism selection per option). Under
+        ``selection="sampled"`` the mask is the most likely set, the top-k of the scores.
         """
         self._require_option_selector("mechanism_selection")
         scores, mask = self._selection_table()
@@ -204,7 +223,10 @@ class RIMCell(nn.Module):
         ``beta(s', omega)`` for every ``omega`` from one call.
         """
         self._require_option_selector("factored_state_all_options")
-        scores, mask = self.mechanism_selection()  # [O, K]
+        if self.selection == "sampled":
+            scores, mask = self._sampled_selection(self._rows_for_every_option(x.shape[:-1]))  # [*, O, K]
+        else:
+            scores, mask = self.mechanism_selection()  # [O, K]
         if self.sep_v:
             values = self.value_proj.forward_shared(x)  # [*, O, V]
         else:
@@ -301,6 +323,23 @@ class RIMCell(nn.Module):
         if self.selector != "option":
             raise ValueError(f"{what} needs selector='option', this cell has selector={self.selector!r}")
 
+    def _rows_for_every_option(self, batch_shape: torch.Size) -> torch.Tensor:
+        """``W^P``'s row of every option for every sample: ``[*batch_shape, O, K]``."""
+        rows = self.option_table.expand(self.num_options, -1) if self.joint_p else self.option_table
+        return rows.expand(*batch_shape, self.num_options, self.num_mechanisms)
+
+    def _sampled_selection(self, logits: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """k mechanisms per row drawn without replacement from ``softmax(logits)`` (Gumbel top-k).
+
+        Returns the scores, ``softmax`` over the drawn set (0 elsewhere), and the mask, both shaped as ``logits``.
+        """
+        uniform = torch.rand_like(logits).clamp_(min=torch.finfo(logits.dtype).tiny)
+        perturbed = logits.detach() - torch.log(-torch.log(uniform))
+        top = torch.topk(perturbed, self.top_k, dim=-1).indices
+        mask = torch.zeros_like(logits, dtype=torch.bool).scatter_(-1, top, True)
+        scores = torch.softmax(logits.masked_fill(~mask, float("-inf")), dim=-1)
+        return scores, mask
+
     def _selection_table(self) -> tuple[torch.Tensor, torch.Tensor]:
         """``softmax(W^P)`` and its top-k mask, one row per row of ``W^P``."""
         scores = torch.softmax(self.option_table, dim=-1)
@@ -332,10 +371,13 @@ class RIMCell(nn.Module):
         """Option attention (eq. 3.21) and the LSTM input gates for all steps at once."""
         batch, steps, _ = x.shape
         k = self.num_mechanisms
-        table_scores, table_mask = self._selection_table()  # [P, K], P = 1 under JointP
         row = torch.zeros_like(option) if self.joint_p else option
-        scores = table_scores[row]  # [B, T, K]
-        mask = table_mask[row]  # [B, T, K]
+        if self.selection == "sampled":
+            scores, mask = self._sampled_selection(self.option_table[row])  # [B, T, K]
+        else:
+            table_scores, table_mask = self._selection_table()  # [P, K], P = 1 under JointP
+            scores = table_scores[row]  # [B, T, K]
+            mask = table_mask[row]  # [B, T, K]
         if self.sep_v:
             all_values = self.value_proj.forward_shared(x)  # [B, T, O, V]
             idx = option.view(batch, steps, 1, 1).expand(batch, steps, 1, self.value_size)
@@ -438,5 +480,7 @@ class RIMCell(nn.Module):
         ]
         if self.selector == "option":
             parts += [f"num_options={self.num_options}", f"value_size={self.value_size}"]
+            if self.selection != "top_k":
+                parts.append(f"selection={self.selection!r}")
             parts += [f"{n}=True" for n in ("joint_p", "sep_v", "sep_comm") if getattr(self, n)]
         return ", ".join(parts)

@@ -80,6 +80,10 @@ def test_the_replay_buffer_type_may_be_the_class_or_its_path_as_tune_round_trips
 def test_validate_rejects_sharing_without_state_abstraction_and_unknown_envs():
     with pytest.raises(ValueError, match="needs state_abstraction=True"):
         OCConfig().environment(MINIGRID).training(sharing=["JointP"]).validate()
+    with pytest.raises(ValueError, match="mechanism_selection='sampled' configures the RIM core"):
+        OCConfig().environment(MINIGRID).training(mechanism_selection="sampled").validate()
+    with pytest.raises(ValueError, match="mechanism_selection must be one of top_k, sampled, got 'gumbel'"):
+        SOCConfig().environment(MINIGRID).training(mechanism_selection="gumbel").validate()
     with pytest.raises(ValueError, match="unknown environment 'NoSuchEnv-v0'"):
         SOCConfig().environment("NoSuchEnv-v0").validate()
 
@@ -350,6 +354,17 @@ def test_sharing_ablations_train(ray_session, sharing):
     try:
         result = algo.train()
         assert np.isfinite(result["learners"][DEFAULT_MODULE_ID]["inter_q_loss"])
+    finally:
+        algo.stop()
+
+
+def test_sampled_mechanism_selection_trains_and_acts_with_the_sampled_cell(ray_session):
+    algo = fast_config(mechanism_selection="sampled").build_algo()
+    try:
+        result = algo.train()
+        assert algo.get_module().policy.core.selection == "sampled"
+        for key in ("inter_q_loss", "policy_loss", "termination_loss"):
+            assert np.isfinite(result["learners"][DEFAULT_MODULE_ID][key]), key
     finally:
         algo.stop()
 

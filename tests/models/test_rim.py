@@ -455,11 +455,12 @@ def autograd_option_unroll(cell: RIMCell, x, state, option):
     return out, (h.transpose(0, 1), c.transpose(0, 1))
 
 
+@pytest.mark.parametrize("selection", ["top_k", "sampled"])
 @pytest.mark.parametrize("heads, key_size", [(1, 16), (2, 3)])
-def test_option_unroll_backward_equals_autograd_through_the_steps(heads, key_size):
+def test_option_unroll_backward_equals_autograd_through_the_steps(heads, key_size, selection):
     """The hand-written backpropagation through time of the option selector, in value and every gradient."""
     torch.manual_seed(11)
-    cell = make_cell("option", comm_num_heads=heads, comm_key_size=key_size).double()
+    cell = make_cell("option", comm_num_heads=heads, comm_key_size=key_size, selection=selection).double()
     x = torch.randn(5, 6, IN, dtype=torch.float64, requires_grad=True)
     h0, c0 = (s.requires_grad_() for s in random_state(cell, 5, torch.float64))
     option = options_for(cell, 5, 6)
@@ -467,6 +468,7 @@ def test_option_unroll_backward_equals_autograd_through_the_steps(heads, key_siz
     inputs = (x, h0, c0, *cell.parameters())
 
     def value_and_gradients(unroll, loss_of):
+        torch.manual_seed(12)  # the same draws of the active sets on both sides when they are sampled
         out, final = unroll(cell, x, (h0, c0), option)
         return out, torch.autograd.grad(loss_of(out, final), inputs)
 
@@ -500,10 +502,62 @@ def test_factored_state_for_all_options_agrees_with_forward(ablation):
     torch.testing.assert_close(cell.factored_state_all_options(x.view(2, 2, IN)), all_options.view(2, 2, 3, -1))
 
 
+def test_sampled_selection_draws_k_mechanisms_a_step_with_their_scores_renormalised_over_them():
+    torch.manual_seed(3)
+    cell = make_cell("option", top_k=2, selection="sampled")
+    option = torch.randint(0, 3, (8, 50))
+    with torch.no_grad():
+        _, _, info = cell(torch.randn(8, 50, IN), None, option)
+    active, scores = info["active"], info["scores"]
+    assert (active.sum(-1) == 2).all()
+    weights = torch.where(active, cell.option_table[option].exp(), 0.0)
+    torch.testing.assert_close(scores, weights / weights.sum(-1, keepdim=True))
+    assert len({tuple(row.tolist()) for row in active[option == 0]}) > 1  # one option, sets that change
+    _, most_likely = cell.mechanism_selection()  # what the analysis reports: the top-k of the table
+    assert torch.equal(most_likely, torch.zeros_like(most_likely).scatter_(-1, cell.option_table.topk(2).indices, True))
+
+
+def test_sampled_selection_draws_each_mechanism_as_often_as_its_score():
+    torch.manual_seed(4)
+    cell = make_cell("option", top_k=1, selection="sampled")
+    with torch.no_grad():
+        cell.option_table.copy_(torch.tensor([[2.0, 1.0, 0.0, -1.0]] * 3))
+        _, _, info = cell(torch.randn(400, 50, IN), None, torch.zeros(400, 50, dtype=torch.long))
+    frequency = info["active"].double().mean(dim=(0, 1))
+    # 20,000 draws: the standard error of each frequency is below 0.0035.
+    torch.testing.assert_close(frequency, torch.softmax(cell.option_table[0].double(), -1), rtol=0, atol=0.015)
+
+
+@pytest.mark.parametrize("selection", ["top_k", "sampled"])
+def test_which_logits_of_wp_get_a_gradient_under_each_selection(selection):
+    """Fixed top-k: the inactive logit moves too, through the softmax's normalisation alone; sampled: only drawn ones."""
+    torch.manual_seed(5)
+    cell = make_cell("option", top_k=3, selection=selection)
+    out, _, info = cell(torch.randn(1, 1, IN), None, torch.zeros(1, 1, dtype=torch.long))
+    out.square().sum().backward()
+    drawn = info["active"][0, 0]
+    gradient = cell.option_table.grad[0]
+    assert (gradient[drawn] != 0).all()
+    if selection == "sampled":
+        assert torch.count_nonzero(gradient[~drawn]) == 0
+        assert gradient.sum().abs() < 1e-6  # a softmax over the drawn set: only their relative weights move
+    else:
+        assert torch.count_nonzero(gradient[~drawn]) == 1  # 3 of 4 active: the fourth moves all the same
+
+
+def test_sampled_factored_state_for_all_options_has_k_blocks_per_sample_and_option():
+    torch.manual_seed(6)
+    cell = make_cell("option", top_k=2, selection="sampled")
+    blocks = cell.factored_state_all_options(torch.randn(16, IN)).view(16, 3, 4, cell.value_size)
+    assert ((blocks.abs().sum(-1) > 0).sum(-1) == 2).all()
+
+
 @pytest.mark.parametrize(
     ("kwargs", "name"),
     [
         ({"top_k": 5}, "top_k"),
+        ({"selection": "gumbel"}, "selection"),
+        ({"selector": "standard", "selection": "sampled"}, "selection"),
         ({"top_k": 0}, "top_k"),
         ({"selector": "attention"}, "selector"),
         ({"num_options": 0}, "num_options"),

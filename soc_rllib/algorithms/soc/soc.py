@@ -80,6 +80,7 @@ from soc_rllib.algorithms.validation import (
     check_positive_ints,
     fail,
 )
+from soc_rllib.models.rim import MECHANISM_SELECTIONS
 
 logger = logging.getLogger(__name__)
 
@@ -92,6 +93,7 @@ MODULE_SETTINGS = (
     "state_abstraction",
     "num_mechanisms",
     "top_k",
+    "mechanism_selection",
     "mechanism_hidden_size",
     "value_size",
     "critic_hidden_size",
@@ -157,6 +159,7 @@ class SOCConfig(AlgorithmConfig):
         self.state_abstraction = True
         self.num_mechanisms = 4
         self.top_k = 3
+        self.mechanism_selection = "top_k"
         self.mechanism_hidden_size = 6
         self.value_size = 32
         self.critic_hidden_size = 32
@@ -235,6 +238,7 @@ class SOCConfig(AlgorithmConfig):
         state_abstraction: bool = NotProvided,
         num_mechanisms: int = NotProvided,
         top_k: int = NotProvided,
+        mechanism_selection: str = NotProvided,
         mechanism_hidden_size: int = NotProvided,
         value_size: int = NotProvided,
         critic_hidden_size: int = NotProvided,
@@ -283,6 +287,12 @@ class SOCConfig(AlgorithmConfig):
                 factored state); False for OC (one LSTM, beta on the full state).
             num_mechanisms: independent mechanisms K (thesis "IM").
             top_k: mechanisms active per option (k_A <= K).
+            mechanism_selection: "top_k" (thesis eq. 3.21: the option's k highest scores
+                of softmax(W^P[omega]), a fixed set) or "sampled" (not in the thesis: k
+                mechanisms drawn at every step from those scores, each active one
+                reading its score renormalised over the k drawn). Under "top_k" training
+                never changed which mechanisms an option reads (state_abstraction.md
+                section 1); sampled, every mechanism is sometimes active and learns.
             mechanism_hidden_size: LSTM size of each mechanism (thesis "hidden size").
             value_size: size of each mechanism's share of the factored state W^V x.
             critic_hidden_size: LSTM size of each of the four critics.
@@ -418,6 +428,18 @@ class SOCConfig(AlgorithmConfig):
             fail(self, f"unknown sharing mode {unknown[0]!r}; allowed: {', '.join(SHARING_MODES)}")
         if self.sharing and not self.state_abstraction:
             fail(self, f"sharing={self.sharing} configures the RIM core and needs state_abstraction=True (OC has none)")
+        if self.mechanism_selection not in MECHANISM_SELECTIONS:
+            fail(
+                self,
+                f"mechanism_selection must be one of {', '.join(MECHANISM_SELECTIONS)}, "
+                f"got {self.mechanism_selection!r}",
+            )
+        if self.mechanism_selection != "top_k" and not self.state_abstraction:
+            fail(
+                self,
+                f"mechanism_selection={self.mechanism_selection!r} configures the RIM core and needs "
+                "state_abstraction=True (OC has none)",
+            )
         if self.option_selection not in OPTION_SELECTIONS:
             fail(self, f"option_selection must be one of {', '.join(OPTION_SELECTIONS)}, got {self.option_selection!r}")
         if self.option_value not in OPTION_VALUES:

@@ -122,6 +122,7 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
             comm_num_heads=model_setting(cfg, "comm_num_heads"),
             comm_key_size=model_setting(cfg, "comm_key_size"),
             sharing=tuple(cfg.get("sharing", ())),
+            mechanism_selection=cfg.get("mechanism_selection", "top_k"),
         )
         self.termination = TerminationNetwork(
             self.policy.termination_input_size,
