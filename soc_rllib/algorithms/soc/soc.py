@@ -292,7 +292,8 @@ class SOCConfig(AlgorithmConfig):
                 mechanisms drawn at every step from those scores, each active one
                 reading its score renormalised over the k drawn). Under "top_k" training
                 never changed which mechanisms an option reads (state_abstraction.md
-                section 1); sampled, every mechanism is sometimes active and learns.
+                section 1); sampled, every mechanism is sometimes active and learns,
+                though in a 100k screen W^P moved no further than under top_k (section 2).
             mechanism_hidden_size: LSTM size of each mechanism (thesis "hidden size").
             value_size: size of each mechanism's share of the factored state W^V x.
             critic_hidden_size: LSTM size of each of the four critics.
