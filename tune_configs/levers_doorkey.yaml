@@ -10,6 +10,7 @@ description: SOC on MiniGrid-DoorKey-6x6 from the minigrid-doorkey preset, one l
 algorithms:
   - name: SOC
     label: "SOC preset"
+    training: {replay_ratio: 32}  # the preset's value when these rows ran; the preset takes 64 since (presets.py)
   - name: SOC
     label: "SOC replay 64"
     training: {replay_ratio: 64}

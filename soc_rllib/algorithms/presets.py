@@ -6,9 +6,11 @@ each algorithm's config takes the keys it knows from a preset.
 
 ``DEPARTURES`` lists every setting whose library default differs from the
 thesis, with the thesis's value and the measured reason (``benchmarks/results/doorkey_study.md``); ``DOMAIN_DEPARTURES`` the table values
-of one domain that the library's preset replaces, the same way. ``preset("minigrid-doorkey")`` is the
-thesis's domain values with the library's settings; ``preset("minigrid-doorkey-thesis")``
-is the thesis's values throughout, so a user can run either.
+of one domain that the library's preset replaces, the same way; ``DOMAIN_TUNED`` the library settings the
+thesis does not print (such as ``replay_ratio``) that one domain's preset sets away from the config's default,
+each with its measured reason. ``preset("minigrid-doorkey")`` is the thesis's domain values with the library's
+settings; ``preset("minigrid-doorkey-thesis")`` is the thesis's values throughout (and the config's defaults
+for what the thesis does not print), so a user can run either.
 """
 
 from __future__ import annotations
@@ -114,6 +116,35 @@ DOMAIN_DEPARTURES = MappingProxyType(
 )
 """Per preset: table values the library's variant replaces, each with the thesis's value and the reason."""
 
+
+
+@dataclass(frozen=True)
+class Tuned:
+    """A library setting the thesis does not print, set by one domain's preset: its value, the config's, why."""
+
+    value: Any
+    default: Any
+    reason: str
+
+
+DOMAIN_TUNED = MappingProxyType(
+    {
+        "minigrid-doorkey": MappingProxyType(
+            {
+                "replay_ratio": Tuned(
+                    64.0,
+                    32.0,
+                    "issue 27's confirmation on DoorKey-6x6 (search_doorkey.md, fourth and fifth pieces): at 64 SOC "
+                    "reached eval 0.8 first on all 4 seeds run to the end, at 141k-201k env steps against 180k-460k "
+                    "at 32, which meets the rule fixed before the first run; OC takes it too, so that OC stays SOC "
+                    "without state abstraction",
+                ),
+            }
+        ),
+    }
+)
+"""Per preset: library settings outside the thesis's tables that the domain's preset sets (not its -thesis one)."""
+
 THESIS_SUFFIX = "-thesis"
 PRESETS = MappingProxyType(
     {
@@ -132,7 +163,8 @@ def library_default(key: str) -> Any:
 def preset(name: str) -> dict:
     """The full settings of preset ``name``: its env and every hyperparameter.
 
-    ``DOMAIN`` takes the library's departures, ``DOMAIN-thesis`` the thesis's values for them.
+    ``DOMAIN`` takes the library's departures and tuned settings, ``DOMAIN-thesis`` the thesis's values for the
+    departures and the config's defaults for the rest.
     """
     if name not in PRESETS:
         raise ValueError(f"unknown preset {name!r}; allowed: {', '.join(PRESETS)}")
@@ -140,4 +172,5 @@ def preset(name: str) -> dict:
     domain = name.removesuffix(THESIS_SUFFIX)
     departures = {**DEPARTURES, **DOMAIN_DEPARTURES.get(domain, {})}
     chosen = {key: departure.thesis if thesis else departure.value for key, departure in departures.items()}
-    return {**PRESETS[name], **chosen}
+    tuned = {} if thesis else {key: setting.value for key, setting in DOMAIN_TUNED.get(domain, {}).items()}
+    return {**PRESETS[name], **chosen, **tuned}

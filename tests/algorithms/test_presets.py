@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import pytest
 
-from soc_rllib.algorithms.presets import DEPARTURES, DOMAIN_DEPARTURES, PRESETS, THESIS_SUFFIX, preset
+from soc_rllib.algorithms.presets import DEPARTURES, DOMAIN_DEPARTURES, DOMAIN_TUNED, PRESETS, THESIS_SUFFIX, preset
 
 # Tables 5.2 (DoorKey and Multi-Room), 5.3 (EmptyRoom), 5.4 (Moving Bandit), 5.5 (Reacher-v2).
 # "IM" is num_mechanisms, "Hidden Size" mechanism_hidden_size; every table prints 3 options and 0.95.
@@ -45,10 +45,24 @@ def test_the_thesis_variant_is_the_printed_table(domain):
 def test_the_library_preset_differs_from_the_table_only_in_the_listed_departures(domain):
     library, thesis = preset(domain), preset(domain + THESIS_SUFFIX)
     domain_departures = DOMAIN_DEPARTURES.get(domain, {})
-    differing = {key for key in library if library[key] != thesis[key]}
+    tuned = DOMAIN_TUNED.get(domain, {})
+    assert set(library) - set(thesis) == set(tuned), "only the tuned settings are the library preset's alone"
+    differing = {key for key in thesis if library[key] != thesis[key]}
     assert differing == set(DEPARTURES) | set(domain_departures)
     for key in {**THESIS_TABLES[domain], **EVERY_TABLE}.keys() - DEPARTURES.keys() - domain_departures.keys():
         assert library[key] == THESIS_TABLES[domain].get(key, EVERY_TABLE.get(key)), key
     for key, departure in domain_departures.items():
         assert (library[key], thesis[key]) == (departure.value, departure.thesis), key
         assert len(departure.reason) > 40, key
+
+
+def test_tuned_settings_name_a_known_domain_and_differ_from_the_configs_default():
+    from soc_rllib import SOCConfig
+
+    assert set(DOMAIN_TUNED) <= set(PRESETS)
+    for domain, settings in DOMAIN_TUNED.items():
+        for key, setting in settings.items():
+            assert setting.default == getattr(SOCConfig(), key) != setting.value, (domain, key)
+            assert preset(domain)[key] == setting.value, (domain, key)
+            assert key not in preset(domain + THESIS_SUFFIX), (domain, key)
+            assert len(setting.reason) > 40, (domain, key)

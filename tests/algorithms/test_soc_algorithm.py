@@ -103,6 +103,15 @@ def test_presets_set_the_thesis_tables_and_the_departures_or_the_thesis_values(n
         assert (config.gamma, config.td_lambda, config.tau, config.target_entropy) == (0.95, 0.0, 0.005, None)
 
 
+def test_the_doorkey_preset_replays_more_for_both_option_learners_and_its_thesis_variant_does_not():
+    from soc_rllib import OCConfig
+
+    for config_class in (SOCConfig, OCConfig):
+        assert config_class.from_preset("minigrid-doorkey").replay_ratio == 64
+        assert config_class.from_preset("minigrid-doorkey-thesis").replay_ratio == config_class().replay_ratio == 32
+        assert config_class.from_preset("minigrid-multiroom").replay_ratio == 32
+
+
 def test_the_library_defaults_are_the_departures_each_with_a_reason():
     config = SOCConfig()
     for key, departure in DEPARTURES.items():
