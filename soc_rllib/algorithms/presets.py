@@ -117,7 +117,6 @@ DOMAIN_DEPARTURES = MappingProxyType(
 """Per preset: table values the library's variant replaces, each with the thesis's value and the reason."""
 
 
-
 @dataclass(frozen=True)
 class Tuned:
     """A library setting the thesis does not print, set by one domain's preset: its value, the config's, why."""
