@@ -171,13 +171,23 @@ def _first_difference(spec: ExperimentSpec, experiment_dir: str, *, more_samples
     stored = json.loads(read_text(join(experiment_dir, SPEC_FILE)))
     planned = {trial["trial_key"]: trial for trial in stored["trials"]}
     current = {trial.trial_key: trial.to_dict() for trial in spec.trials}
-    changed = sorted(set(planned) ^ set(current)) or sorted(k for k in current if planned.get(k) != current[k])
+    changed = sorted(set(planned) ^ set(current)) or sorted(
+        key for key in current if not _same_trial(planned[key], current[key])
+    )
     changed += [key for key in RESUME_SETTINGS if key in stored and stored[key] != getattr(spec, key)]
     if "search" in stored and _search_document(stored["search"], more_samples) != _search_document(
         _search_as_stored(spec), more_samples
     ):
         changed.append("search")
     return changed[0] if changed else None
+
+
+def _same_trial(stored: dict[str, Any], current: dict[str, Any]) -> bool:
+    """Whether a stored trial is the current one. A field added since it was stored (``env_modules``) matches
+    when the current trial leaves it empty, which is what the older code ran with."""
+    return all(
+        stored[name] == value if name in stored else value in ([], {}, None) for name, value in current.items()
+    ) and set(stored) <= set(current)
 
 
 def _search_as_stored(spec: ExperimentSpec) -> dict[str, Any] | None:

@@ -97,6 +97,19 @@ def test_carry_from_refuses_another_plan(tmp_path, change, message):
     assert not (tmp_path / "results").exists(), "refused before anything was written"
 
 
+def test_a_plan_stored_before_a_trial_field_existed_carries_over_while_the_field_is_left_empty(tmp_path):
+    spec_path, earlier = earlier_run(tmp_path, PLAN, {0: BUDGET, 1: BUDGET})
+    stored = json.loads((earlier / "experiment_spec.json").read_text())
+    for trial in stored["trials"]:
+        assert trial.pop("env_modules") == []
+    (earlier / "experiment_spec.json").write_text(json.dumps(stored))
+    assert len(carry_over(load_spec(spec_path), earlier).runs) == 2
+    with_modules = "environments: [{name: MiniGrid-Empty-5x5-v0, modules: [json]}]"
+    spec_path.write_text(PLAN.replace("environments: [MiniGrid-Empty-5x5-v0]", with_modules))
+    with pytest.raises(SpecError, match="planned other trials"):
+        carry_over(load_spec(spec_path), earlier)
+
+
 def test_carry_from_refuses_a_resume_a_search_and_a_directory_without_a_plan(tmp_path):
     spec_path, earlier = earlier_run(tmp_path, PLAN, {0: BUDGET})
     storage = tmp_path / "results"
