@@ -78,7 +78,9 @@ def test_the_replay_buffer_type_may_be_the_class_or_its_path_as_tune_round_trips
 
 
 def test_validate_rejects_sharing_without_state_abstraction_and_unknown_envs():
-    with pytest.raises(ValueError, match="needs state_abstraction=True"):
+    with pytest.raises(
+        ValueError, match=r"sharing=\(.JointP.,\) configures the RIM core and needs state_abstraction=True"
+    ):
         OCConfig().environment(MINIGRID).training(sharing=["JointP"]).validate()
     with pytest.raises(ValueError, match="mechanism_selection='sampled' configures the RIM core"):
         OCConfig().environment(MINIGRID).training(mechanism_selection="sampled").validate()

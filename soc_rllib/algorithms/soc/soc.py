@@ -427,20 +427,20 @@ class SOCConfig(AlgorithmConfig):
         unknown = [mode for mode in self.sharing if mode not in SHARING_MODES]
         if unknown:
             fail(self, f"unknown sharing mode {unknown[0]!r}; allowed: {', '.join(SHARING_MODES)}")
-        if self.sharing and not self.state_abstraction:
-            fail(self, f"sharing={self.sharing} configures the RIM core and needs state_abstraction=True (OC has none)")
         if self.mechanism_selection not in MECHANISM_SELECTIONS:
             fail(
                 self,
                 f"mechanism_selection must be one of {', '.join(MECHANISM_SELECTIONS)}, "
                 f"got {self.mechanism_selection!r}",
             )
-        if self.mechanism_selection != "top_k" and not self.state_abstraction:
-            fail(
-                self,
-                f"mechanism_selection={self.mechanism_selection!r} configures the RIM core and needs "
-                "state_abstraction=True (OC has none)",
-            )
+        rim_settings = {"sharing": self.sharing, "mechanism_selection": self.mechanism_selection != "top_k"}
+        for name, is_set in rim_settings.items():
+            if is_set and not self.state_abstraction:
+                fail(
+                    self,
+                    f"{name}={getattr(self, name)!r} configures the RIM core and needs state_abstraction=True "
+                    "(OC has none)",
+                )
         if self.option_selection not in OPTION_SELECTIONS:
             fail(self, f"option_selection must be one of {', '.join(OPTION_SELECTIONS)}, got {self.option_selection!r}")
         if self.option_value not in OPTION_VALUES:
