@@ -510,3 +510,17 @@ def test_every_training_keyword_sets_the_attribute_of_its_name():
         marker = object()
         assert hasattr(SOCConfig(), name), f"{name} has no default in __init__"
         assert getattr(SOCConfig().training(**{name: marker}), name) is marker, name
+
+
+def test_a_frozen_selection_keeps_w_p_through_training_while_the_actor_learns(ray_session):
+    algo = fast_config(selection_lr=0.0).build_algo()
+    try:
+        core = algo.learner_group._learner.module[DEFAULT_MODULE_ID].unwrapped().policy.core
+        table, values = core.option_table.detach().clone(), core.value_proj.weight.detach().clone()
+        for _ in range(2):
+            result = algo.train()
+        assert result["learners"][DEFAULT_MODULE_ID]["num_module_steps_trained"] > 0
+        assert torch.equal(core.option_table, table)
+        assert not torch.equal(core.value_proj.weight, values)
+    finally:
+        algo.stop()

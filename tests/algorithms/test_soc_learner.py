@@ -266,3 +266,51 @@ def test_option_diversity_needs_two_options_and_a_non_negative_scale():
         SOCConfig().environment(MINIGRID).training(option_diversity=0.1, num_options=1).validate()
     with pytest.raises(ValueError, match="option_diversity_centred must be"):
         SOCConfig().environment(MINIGRID).training(option_diversity=0.1, option_diversity_centred="yes").validate()
+
+
+def _optimised(optimiser) -> list:
+    return [param for group in optimiser.param_groups for param in group["params"]]
+
+
+def test_selection_lr_gives_w_p_an_optimiser_of_its_own_and_zero_freezes_it():
+    config = SOCConfig().environment(MINIGRID)
+    default, own = (
+        config.copy().training(selection_lr=lr).build_learner(env=make_env(MINIGRID)) for lr in (None, 0.01)
+    )
+    for learner in (default, own):
+        table = learner.module["default_policy"].unwrapped().policy.core.option_table
+        optimisers = dict(learner.get_optimizers_for_module("default_policy"))
+        actor_has_table = any(param is table for param in _optimised(optimisers["actor"]))
+        if learner is default:
+            assert "selection" not in optimisers and actor_has_table
+        else:
+            assert not actor_has_table and _optimised(optimisers["selection"]) == [table]
+            assert optimisers["selection"].param_groups[0]["lr"] == 0.01 != optimisers["actor"].param_groups[0]["lr"]
+
+    frozen = config.copy().training(selection_lr=0.0).build_learner(env=make_env(MINIGRID))
+    assert "selection" not in dict(frozen.get_optimizers_for_module("default_policy"))
+    for learner in (default, frozen):
+        module = learner.module["default_policy"].unwrapped()
+        batch = random_batch(module)
+        loss = learner.compute_loss_for_module(
+            module_id="default_policy", config=learner.config, batch=batch, fwd_out=module.forward_train(batch)
+        )
+        loss.backward()
+        table_grad = module.policy.core.option_table.grad
+        if learner is frozen:
+            assert table_grad is None, "no gradient reaches a frozen W^P"
+        else:
+            assert table_grad.abs().sum() > 0
+        assert module.policy.core.value_proj.weight.grad.abs().sum() > 0, "the rest of the actor learns"
+
+
+@pytest.mark.parametrize(
+    "config, message",
+    [
+        (SOCConfig().training(selection_lr=-1e-3), "selection_lr must be"),
+        (OCConfig().training(selection_lr=1e-3), "selection_lr=0.001 configures the RIM core"),
+    ],
+)
+def test_validate_refuses_a_negative_selection_lr_and_one_without_mechanisms(config, message):
+    with pytest.raises(ValueError, match=message):
+        config.environment(MINIGRID).validate()

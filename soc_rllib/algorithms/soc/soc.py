@@ -177,6 +177,7 @@ class SOCConfig(AlgorithmConfig):
         self.alpha_lr = None
         self.margin_lr = None
         self.discriminator_lr = None
+        self.selection_lr = None
         self.adam_epsilon = NETWORK_DEFAULTS["adam_epsilon"]
         self.alpha = 1e-3
         # A fixed alpha (thesis). A learned one ("auto") rose without bound on DoorKey-6x6 once the policy
@@ -253,6 +254,7 @@ class SOCConfig(AlgorithmConfig):
         alpha_lr: float | None = NotProvided,
         margin_lr: float | None = NotProvided,
         discriminator_lr: float | None = NotProvided,
+        selection_lr: float | None = NotProvided,
         adam_epsilon: float = NotProvided,
         alpha: float = NotProvided,
         target_entropy: float | str | None = NotProvided,
@@ -307,6 +309,12 @@ class SOCConfig(AlgorithmConfig):
                 weights per option).
             actor_lr, critic_lr, termination_lr, alpha_lr, margin_lr, discriminator_lr:
                 per-component learning rates; None takes ``lr``.
+            selection_lr: None (thesis) trains W^P, the option-to-mechanism scores,
+                with the actor; a number gives W^P an Adam optimiser of its own at
+                that rate, and 0 freezes W^P at its random initialisation. Not in the
+                thesis: with the actor's rate W^P moves too little to change an
+                option's mechanisms (state_abstraction.md sections 1-2), and 0 is the
+                ablation of training the selection at all.
             adam_epsilon: epsilon of every component's Adam optimiser.
             alpha: entropy temperature of the intra-option policies (the initial
                 value when it is learned).
@@ -433,7 +441,11 @@ class SOCConfig(AlgorithmConfig):
                 f"mechanism_selection must be one of {', '.join(MECHANISM_SELECTIONS)}, "
                 f"got {self.mechanism_selection!r}",
             )
-        rim_settings = {"sharing": self.sharing, "mechanism_selection": self.mechanism_selection != "top_k"}
+        rim_settings = {
+            "sharing": self.sharing,
+            "mechanism_selection": self.mechanism_selection != "top_k",
+            "selection_lr": self.selection_lr is not None,
+        }
         for name, is_set in rim_settings.items():
             if is_set and not self.state_abstraction:
                 fail(
@@ -449,6 +461,7 @@ class SOCConfig(AlgorithmConfig):
         check_learning_rate(self, "lr")
         for component in ("actor", "critic", "termination", "alpha", "margin", "discriminator"):
             check_learning_rate(self, f"{component}_lr", none="take lr")
+        check_number(self, "selection_lr", low=0, none="train W^P with the actor")
         check_number(self, "option_epsilon", low=0, high=1)
         check_number(self, "option_temperature", low=0, low_open=True)
         check_number(self, "tau", low=0, high=1, low_open=True)

@@ -53,7 +53,9 @@ COMPONENTS = ("critic", "actor", "termination")
 ALPHA_COMPONENT = "alpha"
 MARGIN_COMPONENT = "margin"
 DISCRIMINATOR_COMPONENT = "discriminator"
-"""Optimizer names: one per component; ``alpha``, ``margin`` and ``discriminator`` only when they are learned."""
+SELECTION_COMPONENT = "selection"
+"""Optimizer names: one per component; ``alpha``, ``margin`` and ``discriminator`` only when they are learned,
+``selection`` (W^P alone, out of the actor's) only when ``selection_lr`` is a rate above 0."""
 KEPT_ON_RESET = {ALPHA_COMPONENT: "temperature.", MARGIN_COMPONENT: "margins."}
 """What a network reset leaves alone, by optimizer name: the dual variables (a learned alpha and margin), whose
 module state lives under these prefixes; they track targets, not features, so a fresh start would only undo them."""
@@ -276,8 +278,15 @@ class SOCTorchLearner(TorchLearner):
             networks[MARGIN_COMPONENT] = module.margins
         if module.learns_diversity:
             networks[DISCRIMINATOR_COMPONENT] = module.discriminator
-        for component, network in networks.items():
-            params = self.get_parameters(network)
+        parameters = {component: self.get_parameters(network) for component, network in networks.items()}
+        if config.selection_lr is not None:
+            table = module.policy.core.option_table
+            parameters["actor"] = [param for param in parameters["actor"] if param is not table]
+            if config.selection_lr > 0:
+                parameters[SELECTION_COMPONENT] = [table]
+            else:
+                table.requires_grad_(False)  # the ablation: the initial draw, never trained
+        for component, params in parameters.items():
             self.register_optimizer(
                 module_id=module_id,
                 optimizer_name=component,
