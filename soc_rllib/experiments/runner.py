@@ -14,7 +14,9 @@ it): their params and results are copied under ``carried/`` and only the
 other trials run, so that work finished before a session or a cluster was
 lost is not repeated. An Optuna search carries its ended points instead (every
 seed at its budget, or stopped by the scheduler): TPE starts from them and
-samples only the points left. Carry over only from a run of the same code.
+samples only the points left. Carry over only from a run of the same code: a
+resume, and each carried trial, is checked against the settings its preset gave
+it then (``trial_config.resolved_settings``), not only its preset's name.
 """
 
 from __future__ import annotations
@@ -49,7 +51,7 @@ from soc_rllib.experiments.report import (
 )
 from soc_rllib.experiments.spec import ExperimentSpec, SpecError, load_spec
 from soc_rllib.experiments.storage import display, exists, is_uri, join, read_text, resolve, safe_label, write_text
-from soc_rllib.experiments.trial_config import build_algorithm_config
+from soc_rllib.experiments.trial_config import build_algorithm_config, resolved_settings
 from soc_rllib.experiments.trials import Trial, trial_key_of, trial_seed
 
 RUNNER_STATE_FILE = "runner_state.json"
@@ -162,11 +164,14 @@ RESUME_SETTINGS = (
 """Run settings a resume must share with the start: Tune restores the stored ones, whatever the file says now."""
 
 
-def _first_difference(spec: ExperimentSpec, experiment_dir: str, *, more_samples: bool = False) -> str | None:
+def _first_difference(
+    spec: ExperimentSpec, experiment_dir: str, *, more_samples: bool = False, settings_of: set[str] | None = None
+) -> str | None:
     """Where the directory's stored plan differs from the file's: a trial, or a run setting; None if nowhere.
 
     Settings an older experiment directory did not store are not compared. ``more_samples``: the search may
     sample more (or fewer) points than the stored one; its space, objective and scheduler must still be the same.
+    ``settings_of``: the trials whose resolved settings (their presets' values) must be the same; all if None.
     """
     stored = json.loads(read_text(join(experiment_dir, SPEC_FILE)))
     planned = {trial["trial_key"]: trial for trial in stored["trials"]}
@@ -175,11 +180,40 @@ def _first_difference(spec: ExperimentSpec, experiment_dir: str, *, more_samples
         key for key in current if not _same_trial(planned[key], current[key])
     )
     changed += [key for key in RESUME_SETTINGS if key in stored and stored[key] != getattr(spec, key)]
+    if not changed:
+        changed += _changed_settings(stored.get(RESOLVED_SETTINGS), spec, settings_of)
     if "search" in stored and _search_document(stored["search"], more_samples) != _search_document(
         _search_as_stored(spec), more_samples
     ):
         changed.append("search")
     return changed[0] if changed else None
+
+
+RESOLVED_SETTINGS = "resolved_settings"
+"""``experiment_spec.json``'s key for each trial's ``resolved_settings``."""
+
+
+def _changed_settings(
+    stored: dict[str, dict[str, Any]] | None, spec: ExperimentSpec, keys: set[str] | None
+) -> list[str]:
+    """The trials (of ``keys``; all if None) whose resolved settings differ from the stored ones, each with what
+    changed. A directory stored before they were (``stored`` None) is not compared."""
+    if stored is None:
+        return []
+    changed = []
+    for trial in spec.trials:
+        if keys is not None and trial.trial_key not in keys:
+            continue
+        before, now = stored.get(trial.trial_key, {}), resolved_settings(trial)
+        differing = sorted(name for name in before.keys() | now.keys() if before.get(name) != now.get(name))
+        if differing:
+            what = ", ".join(f"{name} {_shown(before, name)} -> {_shown(now, name)}" for name in differing)
+            changed.append(f"{trial.trial_key}: {what} (its preset or the code changed)")
+    return changed
+
+
+def _shown(settings: dict[str, Any], name: str) -> str:
+    return repr(settings[name]) if name in settings else "default"
 
 
 def _same_trial(stored: dict[str, Any], current: dict[str, Any]) -> bool:
@@ -215,7 +249,7 @@ def _check_unchanged(spec: ExperimentSpec, experiment_dir: str) -> None:
     if difference is not None:
         raise SpecError(
             f"{spec.source}: the file no longer plans the trials of {display(experiment_dir)} "
-            f"(first difference: {difference}); resume with the file it started from"
+            f"(first difference: {difference}); resume with the file and code it started from"
         )
 
 
@@ -294,16 +328,24 @@ def carry_over(spec: ExperimentSpec, carry_from: str | Path, resume: bool = Fals
     if not (earlier / SPEC_FILE).is_file():
         raise SpecError(f"{spec.source}: carry_from {earlier}: no {SPEC_FILE} there (not an experiment directory)")
     searched = spec.search is not None
-    if searched and json.loads((earlier / SPEC_FILE).read_text(encoding="utf-8")).get("search") is None:
+    stored = json.loads((earlier / SPEC_FILE).read_text(encoding="utf-8"))
+    if searched and stored.get("search") is None:
         raise SpecError(f"{spec.source}: carry_from {earlier} was not a search (or predates stored searches)")
-    difference = _first_difference(spec, str(earlier), more_samples=searched)
+    difference = _first_difference(spec, str(earlier), more_samples=searched, settings_of=set())
     if difference is not None:
         raise SpecError(
             f"{spec.source}: carry_from {earlier} planned other trials (first difference: {difference}); "
             "only the trials of the same plan carry over"
         )
     experiment = load_experiment(earlier)
-    return _carried_points(spec, experiment.ended_runs()) if searched else Carried(experiment.complete_runs())
+    carried = _carried_points(spec, experiment.ended_runs()) if searched else Carried(experiment.complete_runs())
+    changed = _changed_settings(stored.get(RESOLVED_SETTINGS), spec, {run.trial_key for run in carried.runs})
+    if changed:
+        raise SpecError(
+            f"{spec.source}: carry_from {earlier} ran a trial with other settings than it has now ({changed[0]}); "
+            "remove the changed trials' directories from it to run them again"
+        )
+    return carried
 
 
 def _carried_points(spec: ExperimentSpec, ended: list) -> Carried:
@@ -352,6 +394,7 @@ def write_spec(spec: ExperimentSpec, experiment_dir: str) -> None:
         "eval_stop_at_return": spec.eval_stop_at_return,
         "search": _search_as_stored(spec),
         "trials": [trial.to_dict() for trial in spec.trials],
+        RESOLVED_SETTINGS: {trial.trial_key: resolved_settings(trial) for trial in spec.trials},
     }
     write_text(join(experiment_dir, SPEC_FILE), json.dumps(document, indent=1))
 

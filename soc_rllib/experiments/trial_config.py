@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from typing import Any
 
@@ -25,11 +26,9 @@ def build_algorithm_config(
     checkpoint_replay_buffer: bool | None = None,
 ):
     """The trial's config; a user's env is registered with Ray first, so that every EnvRunner can build it."""
-    config_class, fixed = ALGORITHMS[trial.algorithm_name]
-    config = config_class.from_preset(trial.preset) if trial.preset else config_class()
+    config = _trained_config(trial, sampled)
     register_user_env(trial.env, trial.env_modules)
     config.environment(trial.env, env_config=dict(trial.env_config))
-    config.training(**{**fixed, **trial.training, **(sampled or {})})
     if checkpoint_replay_buffer is not None and isinstance(config, SOCConfig):  # on-policy ones keep no buffer
         config.training(store_buffer_in_checkpoints=checkpoint_replay_buffer)
     if resources:
@@ -40,3 +39,26 @@ def build_algorithm_config(
     # Each env's first episodes count, not the first to end (those over-represent short, successful ones). A
     # non-zero interval is what makes RLlib build the (local) evaluation EnvRunner.
     return counted_evaluation(config, eval_episodes, explore=eval_explore, interval=EVALUATE_ONLY_WHEN_ASKED)
+
+
+def _trained_config(trial: Trial, sampled: Mapping[str, Any] | None = None):
+    """The trial's preset with the algorithm's fixed settings and the file's (and a search's) on top."""
+    config_class, fixed = ALGORITHMS[trial.algorithm_name]
+    config = config_class.from_preset(trial.preset) if trial.preset else config_class()
+    return config.training(**{**fixed, **trial.training, **(sampled or {})})
+
+
+ENV_SETTINGS = frozenset({"env", "env_config"})
+"""Not resolved settings: the trial names its env itself, whatever env its preset was written for."""
+
+
+def resolved_settings(trial: Trial) -> dict[str, Any]:
+    """The settings the trial trains with that differ from its config class's defaults, as JSON stores them.
+
+    The plan stores a preset by name; these are its values, so that a resume or a carried-over run can tell
+    a preset changed since (a changed class default is in neither side, and is not told apart).
+    """
+    config_class, _ = ALGORITHMS[trial.algorithm_name]
+    configured, default = _trained_config(trial).to_dict(), config_class().to_dict()
+    changed = {key: value for key, value in configured.items() if key not in ENV_SETTINGS and value != default.get(key)}
+    return json.loads(json.dumps(changed, default=repr))

@@ -10,6 +10,7 @@ import pytest
 from ray.tune.search.variant_generator import generate_variants
 from tiny_experiment import collected_search, search_plan, tiny_experiment
 
+from soc_rllib.algorithms import presets
 from soc_rllib.experiments import SpecError, load_spec, run_experiment
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.report import load_experiment
@@ -97,11 +98,29 @@ def test_carry_from_refuses_another_plan(tmp_path, change, message):
     assert not (tmp_path / "results").exists(), "refused before anything was written"
 
 
+def test_a_carried_trial_whose_preset_changed_is_refused_one_that_runs_again_is_not(tmp_path, monkeypatch):
+    with_preset = "environments: [{name: MiniGrid-Empty-5x5-v0, preset: minigrid-empty}]"
+    plan = PLAN.replace("environments: [MiniGrid-Empty-5x5-v0]", with_preset)
+    spec_path, earlier = earlier_run(tmp_path, plan, {0: BUDGET, 1: BUDGET // 2})  # seed 1 runs again
+    spec = load_spec(spec_path)
+    stored = json.loads((earlier / "experiment_spec.json").read_text())
+    seed_1 = next(trial.trial_key for trial in spec.trials if trial.seed == 1)
+    stored["resolved_settings"][seed_1]["td_lambda"] = 0.5  # it ran with another value: no matter
+    (earlier / "experiment_spec.json").write_text(json.dumps(stored))
+    assert [run.seed for run in carry_over(spec, earlier).runs] == [0]
+
+    changed = {"minigrid-empty": {"td_lambda": presets.Tuned(0.5, 0.9, "a test's")}}
+    monkeypatch.setattr(presets, "DOMAIN_TUNED", changed)
+    with pytest.raises(SpecError, match=r"seed=0: td_lambda default -> 0\.5 \(its preset or the code changed\)"):
+        carry_over(load_spec(spec_path), earlier)
+
+
 def test_a_plan_stored_before_a_trial_field_existed_carries_over_while_the_field_is_left_empty(tmp_path):
     spec_path, earlier = earlier_run(tmp_path, PLAN, {0: BUDGET, 1: BUDGET})
     stored = json.loads((earlier / "experiment_spec.json").read_text())
     for trial in stored["trials"]:
         assert trial.pop("env_modules") == []
+    del stored["resolved_settings"]  # nor stored its presets' values: not compared
     (earlier / "experiment_spec.json").write_text(json.dumps(stored))
     assert len(carry_over(load_spec(spec_path), earlier).runs) == 2
     with_modules = "environments: [{name: MiniGrid-Empty-5x5-v0, modules: [json]}]"

@@ -19,6 +19,7 @@ from ray.rllib.core.learner.learner import ENTROPY_KEY, POLICY_LOSS_KEY, VF_LOSS
 from tensorboardX.proto import event_pb2
 from tiny_experiment import tiny_experiment
 
+from soc_rllib.algorithms import presets
 from soc_rllib.algorithms.soc.columns import (
     INTER_Q_LOSS,
     INTRA_Q_LOSS,
@@ -172,6 +173,20 @@ def test_resume_refuses_a_changed_budget_or_evaluation(tmp_path, old, new, setti
     assert old in TINY
     spec_path.write_text(TINY.replace(old, new))
     with pytest.raises(SpecError, match=f"first difference: {setting}"):
+        run_experiment(spec_path, storage=tmp_path / "results", resume=True)
+
+
+def test_resume_refuses_a_changed_preset(tmp_path, monkeypatch):
+    spec_path = tmp_path / "tiny.yaml"
+    spec_path.write_text(
+        TINY.replace("[MiniGrid-Empty-5x5-v0]", "[{name: MiniGrid-Empty-5x5-v0, preset: minigrid-empty}]")
+    )
+    experiment_dir = tmp_path / "results" / "tiny"
+    experiment_dir.mkdir(parents=True)
+    write_spec(load_spec(spec_path), str(experiment_dir))
+    (experiment_dir / TUNER_STATE_FILE).write_bytes(b"")
+    monkeypatch.setattr(presets, "DOMAIN_TUNED", {"minigrid-empty": {"tau": presets.Tuned(0.1, 0.05, "a test's")}})
+    with pytest.raises(SpecError, match=r"first difference: OC \| .* seed=0: tau default -> 0\.1"):
         run_experiment(spec_path, storage=tmp_path / "results", resume=True)
 
 
