@@ -6,8 +6,10 @@ throughput measured on the project's two-core machine
 default EnvRunners, both cores busy) and scales the sum by the CPUs the
 experiment keeps busy (trials at once x CPUs per trial) against those two:
 two one-CPU trials at once take about as long as one two-CPU trial after the
-other. It counts training only (not evaluation or checkpoints) and holds for
-that machine: another machine, environment or replay ratio gives another time.
+other. An off-policy trial's rate is scaled by the measured rows' replay ratio
+over its own (its updates are most of its time: SOC at 64 on DoorKey ran about
+half the rate at 32). It counts training only (not evaluation or checkpoints) and
+holds for that machine: another machine or environment gives another time.
 A search with ASHA also gets the share of the budget its trials train on if
 ASHA cuts as it aims to.
 """
@@ -34,6 +36,8 @@ MEASURED_ENV_STEPS_PER_S: Mapping[str, float] = {
     "PPO-LSTM-MiniGrid": 545,
 }
 """Training env steps/s per row of ``THROUGHPUT_SOURCE`` (a test checks that the two agree)."""
+MEASURED_REPLAY_RATIO = 32.0
+"""The replay ratio of the off-policy rows of ``THROUGHPUT_SOURCE`` (a test checks the file says so)."""
 MEASURED_CPUS = 2
 """The CPUs that every row of ``THROUGHPUT_SOURCE`` kept busy."""
 THROUGHPUT_ROW: Mapping[str, str] = {
@@ -77,13 +81,45 @@ def trials_at_once(spec: ExperimentSpec, cpus: int) -> tuple[int, float]:
     return min(fit, spec.num_trials, spec.max_concurrent_trials or spec.num_trials), per_trial
 
 
-def estimated_seconds(spec: ExperimentSpec, at_once: int, cpus_per_trial: float) -> float:
-    """Training seconds of the whole experiment, ``at_once`` trials of ``cpus_per_trial`` CPUs in parallel."""
-    samples = spec.search.num_samples if spec.search else 1
+def trial_env_steps_per_s(spec: ExperimentSpec, trial: Trial) -> float:
+    """The trial's estimated training rate on the measured machine: its row's, scaled by its replay ratio."""
+    rate = MEASURED_ENV_STEPS_PER_S[THROUGHPUT_ROW[trial.algorithm_name]]
+    config = build_algorithm_config(trial, resources=spec.resources, eval_episodes=spec.eval_episodes)
+    replay_ratio = getattr(config, "replay_ratio", None)  # the off-policy algorithms' (SOCConfig's) setting
+    return rate * MEASURED_REPLAY_RATIO / replay_ratio if replay_ratio else rate
+
+
+def estimated_seconds(
+    spec: ExperimentSpec,
+    at_once: int,
+    cpus_per_trial: float,
+    *,
+    trials: list[Trial] | None = None,
+    samples: int | None = None,
+) -> float:
+    """Training seconds of ``trials`` (all the spec's if None), each run on ``samples`` search points (all of
+    them if None), ``at_once`` trials of ``cpus_per_trial`` CPUs in parallel."""
+    if samples is None:
+        samples = spec.search.num_samples if spec.search else 1
     serial = sum(
-        spec.budget_env_steps / MEASURED_ENV_STEPS_PER_S[THROUGHPUT_ROW[trial.algorithm_name]] for trial in spec.trials
+        spec.budget_env_steps / trial_env_steps_per_s(spec, trial)
+        for trial in (spec.trials if trials is None else trials)
     )
     return samples * serial * MEASURED_CPUS / (at_once * cpus_per_trial)
+
+
+def estimate_left(
+    spec: ExperimentSpec, carried_keys: set[str], samples_left: int | None, cpus: int | None = None
+) -> str:
+    """The estimate of what a carried-over run has left to train: the plan's estimate counts every trial."""
+    at_once, per_trial = trials_at_once(spec, cpus or os.cpu_count() or 1)
+    if not at_once:
+        return "no estimate of what is left (a trial does not fit this machine)"
+    left = [trial for trial in spec.trials if trial.trial_key not in carried_keys] if spec.search is None else None
+    if left == [] or samples_left == 0:
+        return "nothing left to train"
+    seconds = estimated_seconds(spec, at_once, per_trial, trials=left, samples=samples_left)
+    return f"what is left: about {format_duration(seconds)} of training"
 
 
 def asha_rungs(grace_period: int, reduction_factor: float, budget: int) -> list[int]:
@@ -185,7 +221,8 @@ def plan(spec: ExperimentSpec, cpus: int | None = None) -> str:
         lines.append(
             f"  estimated wall-clock: {format_duration(seconds)} of training "
             f"(an estimate for the two-core machine of {THROUGHPUT_SOURCE}: {rates} env steps/s on "
-            "MiniGrid-DoorKey-6x6; evaluation and checkpoints not counted)"
+            f"MiniGrid-DoorKey-6x6, off-policy rows at replay ratio {MEASURED_REPLAY_RATIO:g} and scaled to each "
+            "trial's; evaluation and checkpoints not counted)"
         )
         if spec.search and spec.search.scheduler == "asha":
             grace = spec.search.grace_period_env_steps or spec.eval_interval_env_steps

@@ -38,7 +38,7 @@ from ray import tune
 from soc_rllib.algorithms.threads import set_learner_threads
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.metrics import auc_normalised
-from soc_rllib.experiments.planning import asha_rungs, plan
+from soc_rllib.experiments.planning import asha_rungs, estimate_left, plan
 from soc_rllib.experiments.point_asha import PointASHA, finite_mean
 from soc_rllib.experiments.report import (
     PARAMS_FILE,
@@ -114,7 +114,8 @@ def run_experiment(
     if verbose:
         print(plan(spec), f"  results: {shown} (tensorboard --logdir {shown})", sep="\n", flush=True)
         if carried.runs:
-            print(f"  carried over from {carry_from}: {carried.describe(spec)}", flush=True)
+            left = estimate_left(spec, {run.trial_key for run in carried.runs}, carried.samples_left(spec))
+            print(f"  carried over from {carry_from}: {carried.describe(spec)}; {left}", flush=True)
     if carried.trials_left(spec) == 0:  # nothing left to run: no Ray
         _start_experiment_dir(spec, experiment_dir, carried.runs)
         return RunSummary(experiment_dir=_where(experiment_dir), num_errors=0, report=build_report(experiment_dir))
@@ -292,6 +293,10 @@ class Carried:
                 if len(reached) == len(spec.seeds) and None not in reached:
                     objectives[rung].append(finite_mean(reached))
         return objectives
+
+    def samples_left(self, spec: ExperimentSpec) -> int | None:
+        """A search's points left to sample (None for a grid, whose carried trials are told by key)."""
+        return None if spec.search is None else self.points_left(spec)
 
     def trials_left(self, spec: ExperimentSpec) -> int:
         if spec.search is None:

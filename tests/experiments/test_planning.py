@@ -11,10 +11,12 @@ from soc_rllib.experiments import parse_spec, plan
 from soc_rllib.experiments.algorithm_registry import ALGORITHMS
 from soc_rllib.experiments.planning import (
     MEASURED_ENV_STEPS_PER_S,
+    MEASURED_REPLAY_RATIO,
     THROUGHPUT_ROW,
     THROUGHPUT_SOURCE,
     asha_rungs,
     asha_share,
+    estimate_left,
     estimated_seconds,
     format_duration,
     trials_at_once,
@@ -61,6 +63,32 @@ def test_trials_at_once_follow_cpus_and_the_concurrency_cap():
     assert estimated_seconds(default, 1, 2.0) == pytest.approx(estimated_seconds(spec(), 2, 1.0))
 
 
+def test_an_off_policy_trial_is_estimated_at_its_replay_ratio():
+    soc, a2c = MEASURED_ENV_STEPS_PER_S["SOC"], MEASURED_ENV_STEPS_PER_S["A2C"]
+    # A2C, on-policy, has no replay ratio and keeps its rate.
+    doubled = spec(algorithms=[{"name": "SOC", "training": {"replay_ratio": 2 * MEASURED_REPLAY_RATIO}}, "A2C"])
+    assert estimated_seconds(doubled, 2, 1.0) == pytest.approx(3 * 50_400 * 2 / soc + 3 * 50_400 / a2c)
+    preset = spec(algorithms=["OC"], environments=[{"name": "MiniGrid-DoorKey-5x5-v0", "preset": "minigrid-doorkey"}])
+    assert estimated_seconds(preset, 2, 1.0) == pytest.approx(3 * 50_400 * 2 / MEASURED_ENV_STEPS_PER_S["OC"])
+
+
+def test_what_a_carried_over_run_has_left_is_estimated_without_the_carried_trials():
+    planned = spec()
+    soc_trials = {trial.trial_key for trial in planned.trials if trial.algorithm == "SOC"}
+    a2c_seconds = 3 * 50_400 / MEASURED_ENV_STEPS_PER_S["A2C"]
+    assert (
+        estimate_left(planned, soc_trials, None, cpus=2)
+        == f"what is left: about {format_duration(a2c_seconds)} of training"
+    )
+    assert (
+        estimate_left(planned, {trial.trial_key for trial in planned.trials}, None, cpus=2) == "nothing left to train"
+    )
+    search = spec(search={"num_samples": 4, "space": {"lr": {"loguniform": [0.0001, 0.001]}}})
+    one_point = estimated_seconds(search, 2, 1.0, samples=1)
+    assert estimate_left(search, set(), 1, cpus=2) == f"what is left: about {format_duration(one_point)} of training"
+    assert one_point == pytest.approx(estimated_seconds(search, 2, 1.0) / 4)
+
+
 def test_a_trial_larger_than_the_machine_gets_no_estimate():
     text = plan(spec(algorithms=["PPO"], resources={}), cpus=2)  # RLlib's PPO: two EnvRunners, 3 CPUs
     assert "trials at once: 0" in text
@@ -71,6 +99,7 @@ def test_the_throughput_table_is_the_measured_file():
     text = (REPO / THROUGHPUT_SOURCE).read_text()
     measured = {name: float(value) for name, value in re.findall(r"^\| ([\w-]+) \| (\d+) \|", text, re.MULTILINE)}
     assert {row: measured[row] for row in MEASURED_ENV_STEPS_PER_S} == MEASURED_ENV_STEPS_PER_S
+    assert f"Off-policy rows: replay ratio {MEASURED_REPLAY_RATIO} trained transitions per env step" in text
     assert set(THROUGHPUT_ROW) == set(ALGORITHMS)
     assert set(THROUGHPUT_ROW.values()) <= set(MEASURED_ENV_STEPS_PER_S)
 
