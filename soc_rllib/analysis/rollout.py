@@ -23,7 +23,6 @@ from ray.rllib.core.columns import Columns
 
 from soc_rllib.algorithms.soc import losses
 from soc_rllib.algorithms.soc.columns import BETA, BETA_FIRED, OPTION, OPTION_SWITCHED
-from soc_rllib.algorithms.soc.policy_over_options import policy_over_options_probs
 
 SUBTASKS = ("before_key", "key_held", "door_open")
 """DoorKey's sub-tasks: looking for the key, holding it (door still closed), the door open."""
@@ -213,28 +212,36 @@ def _stack(
 
 @torch.no_grad()
 def option_values(module, rollout: Rollout, batch_size: int = 4096) -> np.ndarray:
-    """Q_psi(s_t, omega) of every option on every visited state, the smaller twin as when acting: ``[N, O]``.
+    """Q_psi(s_t, omega) of every option on every visited state, the smaller twin as when acting: ``[N, O]``."""
+    return _critic_step(module, rollout, batch_size)[0].numpy().astype(np.float64)
+
+
+@torch.no_grad()
+def _critic_step(module, rollout: Rollout, batch_size: int = 4096) -> tuple[torch.Tensor, torch.Tensor]:
+    """(Q_psi ``[N, O]``, the first critic trunk's features ``[N, H]``) on every visited state.
 
     The critics step once on ``s_t`` from the critic state the run carried before ``t``.
     """
-    outputs = []
+    values, features = [], []
     for start in range(0, rollout.num_steps, batch_size):
         stop = min(start + batch_size, rollout.num_steps)
         state = {key: torch.as_tensor(value[start:stop]) for key, value in rollout.critic_state.items()}
         hidden, _ = module.critics.unroll(torch.as_tensor(rollout.obs[start:stop]).unsqueeze(1), state)
-        outputs.append(module.critics.inter_q(hidden[:, :, 0]).min(dim=0).values.numpy())
-    return np.concatenate(outputs).astype(np.float64)
+        values.append(module.critics.inter_q(hidden[:, :, 0]).min(dim=0).values)
+        features.append(hidden[0, :, 0])
+    return torch.cat(values), torch.cat(features)
 
 
 def termination_advantages(module, rollout: Rollout) -> np.ndarray:
     """``A_psi(s_t, omega_{t-1}) = Q_psi(s_t, omega_{t-1}) - V_psi(s_t)`` per step, NaN at an episode's start.
 
     The advantage beta's loss reads (before the margin), with V_psi the expectation under the policy over
-    options that acts (``option_value="policy"``, the library's default).
+    options that acts (``option_value="policy"``, the library's default; with its interest, where learned).
     """
-    q = torch.as_tensor(option_values(module, rollout))
-    cfg = module.model_config
-    probs = policy_over_options_probs(q, cfg["option_selection"], cfg["option_epsilon"], cfg["option_temperature"])
+    q, features = _critic_step(module, rollout)
+    q = q.double()
+    with torch.no_grad():
+        probs = module.option_probs(q, features).double()
     value = losses.state_values(q, probs).numpy()
     previous = np.roll(rollout.option, 1)
     first = np.r_[True, rollout.episode[1:] != rollout.episode[:-1]]

@@ -107,3 +107,15 @@ def test_call_and_return_batched_over_time():
     new = T([[3, 3], [2, 2]])
     start = T([[False, False], [True, False]])
     assert P.call_and_return_option(prev, fired, new, start).tolist() == [[0, 3], [2, 1]]
+
+
+def test_interest_reweights_pi_omega_and_an_option_of_no_interest_is_never_chosen():
+    probs = T([[0.1, 0.8, 0.1], [0.5, 0.25, 0.25]])
+    interest = T([[1.0, 0.5, 0.0], [0.3, 0.3, 0.3]])
+    # row 0: weights 0.1, 0.4, 0 over a sum 0.5; row 1: equal interests leave pi_Omega as it is.
+    assert close(P.interest_weighted_probs(probs, interest), [[0.2, 0.8, 0.0], probs[1].tolist()])
+    torch.manual_seed(0)
+    drawn = P.sample_options(P.interest_weighted_probs(probs[:1].expand(2000, 3), interest[:1].expand(2000, 3)))
+    assert (drawn != 2).all() and (drawn == 0).float().mean() == pytest.approx(0.2, abs=0.03)
+    with pytest.raises(ValueError, match="interest"):
+        P.interest_weighted_probs(probs, interest[:, :2])

@@ -421,6 +421,30 @@ def test_option_diversity_trains_its_discriminator_and_checkpoints_it(ray_sessio
         algo.stop()
 
 
+def test_interest_functions_train_their_head_act_on_the_env_runner_and_checkpoint(ray_session, tmp_path):
+    algo = fast_config(interest_functions=True, interest_lr=1e-2).build_algo()
+    learner_module = algo.learner_group._learner.module[DEFAULT_MODULE_ID].unwrapped()
+    try:
+        assert algo.get_module().learns_interest, "the EnvRunner's module acts with the interest"
+        initial = learner_module.interest.weight.detach().clone()
+        for _ in range(2):
+            result = algo.train()
+        learner = result["learners"][DEFAULT_MODULE_ID]
+        assert np.isfinite(learner["interest_loss"]) and 0 < learner["mean_interest"] < 1
+        assert learner["interest_learning_rate"] == pytest.approx(1e-2)
+        trained = learner_module.interest.weight.detach()
+        assert not torch.equal(trained, initial)
+        assert torch.equal(algo.get_module().interest.weight, trained), "the EnvRunner acts with the trained head"
+        restored = SOC.from_checkpoint(algo.save_to_path(tmp_path / "soc"))
+        try:
+            restored_module = restored.learner_group._learner.module[DEFAULT_MODULE_ID].unwrapped()
+            assert torch.equal(restored_module.interest.weight, trained)
+        finally:
+            restored.stop()
+    finally:
+        algo.stop()
+
+
 def test_a_network_reset_restarts_every_network_and_its_optimiser_and_keeps_the_rest(ray_session):
     algo = fast_config(target_option_duration=4.0, num_steps_sampled_before_learning_starts=0).build_algo()
     try:

@@ -15,8 +15,10 @@ from soc_rllib.algorithms.soc.columns import (
     ALPHA_LOSS,
     DISCRIMINATOR_LOSS,
     INTER_Q_LOSS,
+    INTEREST_LOSS,
     INTRA_Q_LOSS,
     LOSS_MASK,
+    MEAN_INTEREST,
     OPTION_STATE_INFORMATION,
     OPTIONS,
     POLICY_LOSS,
@@ -257,6 +259,57 @@ def test_the_termination_prior_needs_a_target_duration_above_one_step():
                 termination_prior_weight=0.1, target_option_duration=duration
             ).validate()
     SOCConfig().environment(MINIGRID).training(termination_prior_weight=0.1, target_option_duration=4).validate()
+
+
+@pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])
+def test_interest_functions_weight_v_psi_and_train_only_the_interest_head(config_cls):
+    plain = config_cls().environment(MINIGRID).training(td_lambda=0.0)  # one-step targets: compared by hand
+    interested = plain.copy().training(interest_functions=True)
+    module = build_module(config_cls, MINIGRID, interest_functions=True)
+    module.make_target_networks()
+    twin = build_module(config_cls, MINIGRID)  # the same networks, no interest
+    twin.load_state_dict(module.state_dict(), strict=False)
+    twin.make_target_networks()
+    batch = random_batch(module)
+    with torch.no_grad():  # options 1 and 2 of no interest anywhere: V_psi(s') is option 0's value
+        module.interest.weight.zero_()
+        module.interest.bias.copy_(torch.tensor([30.0, -30.0, -30.0]))
+    terms = terms_of(module, interested, batch)
+    without = terms_of(twin, plain, batch)
+    assert INTEREST_LOSS not in without
+    assert terms[MEAN_INTEREST].item() == pytest.approx(1 / 3, abs=1e-6)
+
+    hidden = module.forward_train(batch)["critic_hidden"]
+    with torch.no_grad():
+        q_next_target = module.target_critics.inter_q(hidden[:, :, 1:]).min(dim=0).values  # targets equal online
+    beta = terms["beta_next"].detach()
+    # One-step target r + gamma ((1 - beta) Q(s', omega) + beta V(s')): the two differ by gamma beta (V_I - V).
+    v_interest = q_next_target[..., 0]
+    v_plain = configured_state_value(q_next_target, plain)
+    expected = plain.gamma * beta * (v_interest - v_plain)
+    assert expected.abs().max() > 1e-4, "the interest moves the target"
+    torch.testing.assert_close(terms["intra_target"] - without["intra_target"], expected, rtol=1e-4, atol=1e-5)
+
+    with torch.no_grad():  # at +-30 the sigmoid's gradient vanishes: the gradients are checked off saturation
+        module.interest.bias.zero_()
+    module.zero_grad()
+    terms = terms_of(module, interested, batch)
+    terms[INTEREST_LOSS].backward(retain_graph=True)
+    assert module.interest.weight.grad.abs().sum() > 0
+    others = [p for name, p in module.named_parameters() if not name.startswith("interest.")]
+    assert all(p.grad is None or not p.grad.any() for p in others), "the interest loss trains the interest alone"
+    module.zero_grad()
+    sum(terms[name] for name in (INTER_Q_LOSS, INTRA_Q_LOSS, POLICY_LOSS, TERMINATION_LOSS)).backward()
+    assert module.interest.weight.grad is None or not module.interest.weight.grad.any()
+
+
+def test_interest_functions_need_two_options_and_a_bool():
+    with pytest.raises(ValueError, match="need num_options >= 2"):
+        SOCConfig().environment(MINIGRID).training(interest_functions=True, num_options=1).validate()
+    with pytest.raises(ValueError, match="interest_functions must be True or False"):
+        SOCConfig().environment(MINIGRID).training(interest_functions="yes").validate()
+    with pytest.raises(ValueError, match="interest_lr"):
+        SOCConfig().environment(MINIGRID).training(interest_functions=True, interest_lr=-1.0).validate()
 
 
 def test_option_diversity_needs_two_options_and_a_non_negative_scale():

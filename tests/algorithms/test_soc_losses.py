@@ -521,3 +521,29 @@ def test_diversity_bonus_is_zero_where_the_options_do_not_divide_the_states(case
         logits, options = torch.zeros(4, 2), torch.tensor([0, 1, 0, 1])
         atol = 1e-6  # q = p = 1/2
     assert close(L.diversity_bonus(logits, options, scale=1.0), [0.0] * 4, atol=atol)
+
+
+def test_interest_loss_by_hand_and_its_gradient_reaches_only_the_interest():
+    logits = torch.tensor([[0.0, 0.0], [1.0, -1.0]], requires_grad=True)
+    pi_omega = torch.tensor([[0.5, 0.5], [0.9, 0.1]])
+    q_next = torch.tensor([[1.0, 3.0], [2.0, 0.0]], requires_grad=True)
+    beta_next = torch.tensor([0.5, 1.0], requires_grad=True)
+    terminated = torch.tensor([False, False])
+    probs = policy_over_options.interest_weighted_probs(pi_omega, torch.sigmoid(logits))
+    loss = L.interest_loss(probs, q_next, beta_next, terminated)
+    # Row 0: equal interest, pi_I = (0.5, 0.5), value 2, weight beta 0.5. Row 1: weights 0.9 s(1), 0.1 s(-1).
+    s1, s_1 = 1 / (1 + math.exp(-1)), 1 / (1 + math.exp(1))
+    p0 = 0.9 * s1 / (0.9 * s1 + 0.1 * s_1)
+    assert loss.item() == pytest.approx(-(0.5 * 2.0 + 1.0 * 2.0 * p0) / 2, rel=1e-6)
+    loss.backward()
+    assert logits.grad[1, 0] < 0 < logits.grad[1, 1], "descent raises the interest of the better option"
+    assert q_next.grad is None and beta_next.grad is None, "values and beta are held constant"
+
+
+def test_interest_loss_skips_terminal_next_states_and_padding():
+    probs = torch.tensor([[0.5, 0.5], [0.2, 0.8], [1.0, 0.0]])
+    q_next = torch.tensor([[1.0, 1.0], [5.0, 5.0], [7.0, 0.0]])
+    beta_next = torch.ones(3)
+    terminated, mask = torch.tensor([False, True, False]), torch.tensor([True, True, False])
+    # Only row 0 counts: row 1's next state ends the episode (no choice follows), row 2 is padding.
+    assert L.interest_loss(probs, q_next, beta_next, terminated, mask).item() == pytest.approx(-1.0 / 2)

@@ -61,6 +61,21 @@ def test_acting_shapes_and_state_round_trip(config_cls):
         assert value.shape == state[key].shape, key
 
 
+@pytest.mark.parametrize("explore", [True, False])
+def test_an_option_of_no_interest_is_never_chosen(explore):
+    module = build_module(interest_functions=True, option_epsilon=1.0)  # pi_Omega uniform: interest alone decides
+    with torch.no_grad():
+        module.interest.weight.zero_()
+        module.interest.bias.copy_(torch.tensor([-30.0, 30.0, -30.0]))
+    _set_termination(module, 30.0)  # beta ~ 1: a new choice every step
+    n = 32
+    obs = np.stack([make_env(MINIGRID).reset(seed=i)[0] for i in range(n)])
+    state = batched_initial_state(module, n)
+    for _ in range(5):
+        out, state = act(module, obs, state, explore=explore)
+        assert (out[OPTION] == 1).all()
+
+
 def _set_termination(module, logit: float) -> None:
     """Make beta ~= sigmoid(logit) for every option and state."""
     with torch.no_grad():

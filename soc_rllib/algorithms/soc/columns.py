@@ -37,7 +37,17 @@ TERMINATION_LOSS = "termination_loss"
 ALPHA_LOSS = "alpha_loss"
 MARGIN_LOSS = "margin_loss"
 DISCRIMINATOR_LOSS = "discriminator_loss"
-LOSS_NAMES = (INTER_Q_LOSS, INTRA_Q_LOSS, POLICY_LOSS, TERMINATION_LOSS, ALPHA_LOSS, MARGIN_LOSS, DISCRIMINATOR_LOSS)
+INTEREST_LOSS = "interest_loss"
+LOSS_NAMES = (
+    INTER_Q_LOSS,
+    INTRA_Q_LOSS,
+    POLICY_LOSS,
+    TERMINATION_LOSS,
+    ALPHA_LOSS,
+    MARGIN_LOSS,
+    DISCRIMINATOR_LOSS,
+    INTEREST_LOSS,
+)
 MEAN_INTER_Q = "mean_inter_q"
 MEAN_INTRA_Q = "mean_intra_q"
 POLICY_ENTROPY = "policy_entropy"
@@ -46,6 +56,8 @@ ALPHA = "alpha"
 """The entropy temperature, mean over options (learned or fixed)."""
 TERMINATION_MARGIN = "termination_margin"
 """The termination margin xi, mean over options (learned or fixed)."""
+MEAN_INTEREST = "mean_interest"
+"""With ``interest_functions``: I(s', omega) over the batch's next states and every option."""
 OPTION_STATE_INFORMATION = "option_state_information"
 """With ``option_diversity``: the batch's estimate of I(option; state) in nats, the diversity bonus per unit scale."""
 

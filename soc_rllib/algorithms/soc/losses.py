@@ -42,6 +42,7 @@ __all__ = [
     "inter_q_loss",
     "inter_q_target_continuous",
     "inter_q_target_discrete",
+    "interest_loss",
     "intra_option_policy_loss_continuous",
     "intra_option_policy_loss_discrete",
     "intra_q_loss",
@@ -502,6 +503,35 @@ def margin_loss(
     check_same_shape("margin", margin, "beta_next", beta_next)
     check_same_shape("terminated", terminated, "beta_next", beta_next)
     per_step = -margin * (beta_next.detach() - target_rate) * _not_terminated(terminated, beta_next)
+    return masked_mean(per_step, mask)
+
+
+def interest_loss(
+    interest_probs: Tensor, q_psi_next: Tensor, beta_next: Tensor, terminated: Tensor, mask: Tensor | None = None
+) -> Tensor:
+    """Loss of the interest functions (Khetarpal et al. 2020, interest-option-critic; not in the thesis).
+
+    ``J(z) = -E[ beta_{omega_t}(s') sum_omega pi_{I,Omega}(omega | s') Q_psi(s', omega) (1 - terminated) ]``:
+    at each next state, as often as the option in use ends there (beta, detached) and a choice is made, the
+    interest moves the choice towards the options with the higher value. Q_psi is detached: the gradient
+    reaches only the interest (through ``interest_probs``).
+
+    Args:
+        interest_probs: pi_{I,Omega}(. | s_{t+1}) from :func:`policy_over_options.interest_weighted_probs`,
+            ``[*B, n_options]``.
+        q_psi_next: Q_psi(s_{t+1}, .), ``[*B, n_options]``.
+        beta_next: beta_{omega_t}(s_{t+1}), ``[*B]``.
+        terminated: environment termination at s_{t+1} (no choice follows), ``[*B]``.
+        mask: valid steps, bool ``[*B]``.
+
+    Returns:
+        Scalar loss.
+    """
+    check_same_shape("q_psi_next", q_psi_next, "interest_probs", interest_probs)
+    check_same_shape("terminated", terminated, "beta_next", beta_next)
+    value_of_choice = (interest_probs * q_psi_next.detach()).sum(dim=-1)
+    check_same_shape("beta_next", beta_next, "the value of the choice", value_of_choice)
+    per_step = -beta_next.detach() * value_of_choice * _not_terminated(terminated, beta_next)
     return masked_mean(per_step, mask)
 
 

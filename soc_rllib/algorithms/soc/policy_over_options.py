@@ -70,6 +70,24 @@ def policy_over_options_probs(q_psi: Tensor, selection: str, epsilon: float, tem
     raise ValueError(f"`selection` must be 'epsilon_greedy' or 'boltzmann', got {selection!r}.")
 
 
+def interest_weighted_probs(option_probs: Tensor, interest: Tensor) -> Tensor:
+    """pi_{I,Omega}: pi_Omega reweighted by each option's interest in the state (Khetarpal et al. 2020, eq. 3).
+
+    ``pi_I(omega | s) = I_omega(s) pi_Omega(omega | s) / sum_omega' I_omega'(s) pi_Omega(omega' | s)``: an option
+    of no interest in a state is not picked there; equal interests leave pi_Omega as it is.
+
+    Args:
+        option_probs: pi_Omega(. | s), ``[*B, n_options]``, rows summing to 1.
+        interest: I(s, .) in (0, 1], ``[*B, n_options]``.
+
+    Returns:
+        Shape ``[*B, n_options]``, rows summing to 1.
+    """
+    check_same_shape("interest", interest, "option_probs", option_probs)
+    weighted = interest * option_probs
+    return weighted / weighted.sum(dim=-1, keepdim=True)
+
+
 # --------------------------------------------------------------------------- #
 # Option execution (call-and-return, thesis 3.2 and Algorithm 1)
 # --------------------------------------------------------------------------- #

@@ -58,7 +58,9 @@ from soc_rllib.algorithms.reported_series import ReportedSeries
 from soc_rllib.algorithms.soc.columns import (
     ALPHA_LOSS,
     DISCRIMINATOR_LOSS,
+    INTEREST_LOSS,
     MARGIN_LOSS,
+    MEAN_INTEREST,
     NUM_TRANSITIONS_TRAINED_LIFETIME,
     OPTION_STATE_INFORMATION,
     OPTION_STATS,
@@ -107,6 +109,7 @@ MODULE_SETTINGS = (
     "target_option_duration",
     "termination_bias_init",
     "option_diversity",
+    "interest_functions",
     "init_seed",
 )
 """The training settings the RLModule builds or acts from, passed to it through ``model_config``."""
@@ -177,6 +180,7 @@ class SOCConfig(AlgorithmConfig):
         self.alpha_lr = None
         self.margin_lr = None
         self.discriminator_lr = None
+        self.interest_lr = None
         self.selection_lr = None
         self.adam_epsilon = NETWORK_DEFAULTS["adam_epsilon"]
         self.alpha = 1e-3
@@ -199,6 +203,7 @@ class SOCConfig(AlgorithmConfig):
         self.option_temperature = 1.0
         self.option_diversity = 0.0
         self.option_diversity_centred = False
+        self.interest_functions = False
         # Replay.
         self.replay_ratio = 32.0
         self.sequence_length = 20
@@ -254,6 +259,7 @@ class SOCConfig(AlgorithmConfig):
         alpha_lr: float | None = NotProvided,
         margin_lr: float | None = NotProvided,
         discriminator_lr: float | None = NotProvided,
+        interest_lr: float | None = NotProvided,
         selection_lr: float | None = NotProvided,
         adam_epsilon: float = NotProvided,
         alpha: float = NotProvided,
@@ -271,6 +277,7 @@ class SOCConfig(AlgorithmConfig):
         option_temperature: float = NotProvided,
         option_diversity: float = NotProvided,
         option_diversity_centred: bool = NotProvided,
+        interest_functions: bool = NotProvided,
         replay_ratio: float = NotProvided,
         sequence_length: int = NotProvided,
         burn_in_length: int = NotProvided,
@@ -307,7 +314,7 @@ class SOCConfig(AlgorithmConfig):
             sharing: ablations of thesis Fig. 5-9, any of "JointP" (one W^P row for
                 all options), "SepV" (a W^V per option), "SepComm" (communication
                 weights per option).
-            actor_lr, critic_lr, termination_lr, alpha_lr, margin_lr, discriminator_lr:
+            actor_lr, critic_lr, termination_lr, alpha_lr, margin_lr, discriminator_lr, interest_lr:
                 per-component learning rates; None takes ``lr``.
             selection_lr: None (thesis) trains W^P, the option-to-mechanism scores,
                 with the actor; a number gives W^P an Adam optimiser of its own at
@@ -359,6 +366,13 @@ class SOCConfig(AlgorithmConfig):
                 over gamma's horizon can outweigh the task's reward and make staying in the
                 episode worth more than ending it; centred, it only ranks steps by how well
                 the state names their option.
+            interest_functions: learn an interest I(s, omega) in (0, 1) per option (Khetarpal
+                et al. 2020; not in the thesis), a linear head on the first inter-option
+                critic's features (detached), that reweights the policy over options:
+                ``pi_I(omega | s) ~ I(s, omega) pi_Omega(omega | s)``, in acting (greedy acting
+                takes pi_I's most likely option) and in V_psi under "policy". It is trained
+                where the option in use ends to raise the value of the choice made there,
+                so that an option can be kept out of the states where others do better.
             replay_ratio: trained transitions per sampled env step.
             sequence_length: steps per replayed sequence.
             burn_in_length: steps that only warm up the recurrent state of a
@@ -411,7 +425,7 @@ class SOCConfig(AlgorithmConfig):
         return self
 
     def component_lr(self, component: str) -> float:
-        """Learning rate of ``component`` ("actor", "critic", "termination", "alpha", "margin" or "discriminator")."""
+        """Learning rate of ``component`` (an optimizer's name: "actor", "critic", ..., "interest")."""
         specific = getattr(self, f"{component}_lr")
         return self.lr if specific is None else specific
 
@@ -459,7 +473,7 @@ class SOCConfig(AlgorithmConfig):
             fail(self, f"option_value must be one of {', '.join(OPTION_VALUES)}, got {self.option_value!r}")
         check_discount_and_clipping(self)
         check_learning_rate(self, "lr")
-        for component in ("actor", "critic", "termination", "alpha", "margin", "discriminator"):
+        for component in ("actor", "critic", "termination", "alpha", "margin", "discriminator", "interest"):
             check_learning_rate(self, f"{component}_lr", none="take lr")
         check_number(self, "selection_lr", low=0, none="train W^P with the actor")
         check_number(self, "option_epsilon", low=0, high=1)
@@ -506,6 +520,9 @@ class SOCConfig(AlgorithmConfig):
             )
         check_bool(self, "store_buffer_in_checkpoints")
         check_bool(self, "option_diversity_centred")
+        check_bool(self, "interest_functions")
+        if self.interest_functions and self.num_options < 2:
+            fail(self, "interest_functions choose between options and need num_options >= 2")
         if self.reset_interval_env_steps is not None:
             check_int(self, "reset_interval_env_steps", low=1, unit="env steps, or None never to reset")
         if self.init_seed is not None:
@@ -553,6 +570,9 @@ class SOCConfig(AlgorithmConfig):
         if self.option_diversity > 0:  # a discriminator: its loss, the information it measures, its optimizer
             names += [DISCRIMINATOR_LOSS, OPTION_STATE_INFORMATION]
             optimizers.append(soc_learner.DISCRIMINATOR_COMPONENT)
+        if self.interest_functions:
+            names += [INTEREST_LOSS, MEAN_INTEREST]
+            optimizers.append(soc_learner.INTEREST_COMPONENT)
         return ReportedSeries(
             tuple(names), tuple(optimizers), option_metric_names(self.num_options), replay_buffer=True
         )

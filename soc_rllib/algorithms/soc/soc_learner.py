@@ -25,12 +25,14 @@ from soc_rllib.algorithms.soc.columns import (
     CRITIC_HIDDEN,
     DISCRIMINATOR_LOSS,
     INTER_Q_LOSS,
+    INTEREST_LOSS,
     INTRA_Q_LOSS,
     LOSS_MASK,
     LOSS_NAMES,
     MARGIN_LOSS,
     MEAN_BETA,
     MEAN_INTER_Q,
+    MEAN_INTEREST,
     MEAN_INTRA_Q,
     OPTION_STATE_INFORMATION,
     OPTIONS,
@@ -43,7 +45,7 @@ from soc_rllib.algorithms.soc.columns import (
     TERMINATION_MARGIN,
     active_mechanism_metric,
 )
-from soc_rllib.algorithms.soc.policy_over_options import policy_over_options_probs
+from soc_rllib.algorithms.soc.policy_over_options import interest_weighted_probs, policy_over_options_probs
 from soc_rllib.algorithms.target_networks import polyak_update
 from soc_rllib.algorithms.tensor_ops import masked_mean
 from soc_rllib.algorithms.threads import set_threads_in_learner_actor
@@ -54,7 +56,9 @@ ALPHA_COMPONENT = "alpha"
 MARGIN_COMPONENT = "margin"
 DISCRIMINATOR_COMPONENT = "discriminator"
 SELECTION_COMPONENT = "selection"
-"""Optimizer names: one per component; ``alpha``, ``margin`` and ``discriminator`` only when they are learned,
+INTEREST_COMPONENT = "interest"
+"""Optimizer names: one per component; ``alpha``, ``margin``, ``discriminator`` and ``interest`` only when they are
+learned,
 ``selection`` (W^P alone, out of the actor's) only when ``selection_lr`` is a rate above 0."""
 KEPT_ON_RESET = {ALPHA_COMPONENT: "temperature.", MARGIN_COMPONENT: "margins."}
 """What a network reset leaves alone, by optimizer name: the dual variables (a learned alpha and margin), whose
@@ -80,16 +84,19 @@ def gather_last(values: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
     return values.gather(-1, index.unsqueeze(-1)).squeeze(-1)
 
 
-def configured_state_value(q_psi: torch.Tensor, config) -> torch.Tensor:
+def configured_state_value(q_psi: torch.Tensor, config, interest: torch.Tensor | None = None) -> torch.Tensor:
     """V_psi(s) of ``q_psi [*, O]``: the max (eq. 3.13) or the expectation under pi_Omega (eq. 3.15).
 
     ``config.option_value == "policy"`` takes the expectation under the policy over
-    options that acts (epsilon-greedy or Boltzmann on the same values); there the
-    greedy option's advantage is positive, so its beta is pushed down.
+    options that acts (epsilon-greedy or Boltzmann on the same values, reweighted by
+    ``interest [*, O]`` where interest functions are learned); there the greedy option's
+    advantage is positive, so its beta is pushed down.
     """
     if config.option_value == "max":
         return losses.state_values(q_psi)
     probs = policy_over_options_probs(q_psi, config.option_selection, config.option_epsilon, config.option_temperature)
+    if interest is not None:
+        probs = interest_weighted_probs(probs, interest.detach())
     return losses.state_values(q_psi, probs)
 
 
@@ -153,6 +160,7 @@ def intra_option_target(
     alpha: torch.Tensor,
     entropy: torch.Tensor,
     rewards: torch.Tensor,
+    interest_next: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """The intra-option critics' target: one step (eq. 3.15), or Peng's Q(lambda) with ``td_lambda > 0``.
 
@@ -162,7 +170,7 @@ def intra_option_target(
     options, terminated = batch[OPTIONS], batch[Columns.TERMINATEDS]
     beta = beta_next.detach()
     q_next_current_option = gather_last(q_psi_next_target, options)
-    v_next = configured_state_value(q_psi_next_target, config)
+    v_next = configured_state_value(q_psi_next_target, config, interest_next)
     if config.td_lambda == 0.0:
         return losses.intra_q_target(rewards, terminated, config.gamma, beta, q_next_current_option, v_next)
     u_next = (1.0 - beta) * q_next_current_option + beta * v_next
@@ -197,6 +205,8 @@ def soc_loss_terms(module, config, batch: dict[str, Any], fwd_out: dict[str, tor
 
     # beta(s_{t+1}, omega_t): the option in use at t, judged in the next state.
     beta_next = gather_last(fwd_out[BETA_NEXT], options)
+    # I(s_{t+1}, .) on the first online trunk's features, where an ended option's successor is chosen.
+    interest_next = module.interest_of(hidden[0, :, 1:]) if module.learns_interest else None
 
     policy_terms = discrete_policy_terms if module.discrete else continuous_policy_terms
     policy = policy_terms(module, batch, fwd_out, alpha)
@@ -212,7 +222,9 @@ def soc_loss_terms(module, config, batch: dict[str, Any], fwd_out: dict[str, tor
             DISCRIMINATOR_LOSS: losses.option_discriminator_loss(logits, options, mask),
             OPTION_STATE_INFORMATION: mean_bonus / module.option_diversity,
         }
-    intra_target = intra_option_target(config, batch, beta_next, q_psi_next_target, alpha, policy.entropy, rewards)
+    intra_target = intra_option_target(
+        config, batch, beta_next, q_psi_next_target, alpha, policy.entropy, rewards, interest_next
+    )
     terms = {
         INTER_Q_LOSS: losses.inter_q_loss(tuple(q_psi_taken), policy.inter_target, mask),
         INTRA_Q_LOSS: losses.intra_q_loss(tuple(policy.q_phi_taken), intra_target, mask),
@@ -220,7 +232,7 @@ def soc_loss_terms(module, config, batch: dict[str, Any], fwd_out: dict[str, tor
         TERMINATION_LOSS: losses.termination_loss(
             beta_next,
             gather_last(q_psi_next_online, options),
-            configured_state_value(q_psi_next_online, config),
+            configured_state_value(q_psi_next_online, config, interest_next),
             batch[Columns.TERMINATEDS],
             margin_per_option.detach()[options.long()],
             mask,
@@ -236,6 +248,18 @@ def soc_loss_terms(module, config, batch: dict[str, Any], fwd_out: dict[str, tor
         "margin_per_option": margin_per_option.detach(),
         **diversity,
     }
+    if module.learns_interest:
+        probs_next = policy_over_options_probs(
+            q_psi_next_online, config.option_selection, config.option_epsilon, config.option_temperature
+        )
+        terms[INTEREST_LOSS] = losses.interest_loss(
+            interest_weighted_probs(probs_next, interest_next),
+            q_psi_next_online,
+            beta_next,
+            batch[Columns.TERMINATEDS],
+            mask,
+        )
+        terms[MEAN_INTEREST] = masked_mean(interest_next.detach().mean(dim=-1), mask)
     if module.learns_alpha:
         log_alpha = module.temperature.log_alpha[options.long()]
         terms[ALPHA_LOSS] = losses.alpha_loss(log_alpha, -policy.entropy, module.target_entropy, mask)
@@ -278,6 +302,8 @@ class SOCTorchLearner(TorchLearner):
             networks[MARGIN_COMPONENT] = module.margins
         if module.learns_diversity:
             networks[DISCRIMINATOR_COMPONENT] = module.discriminator
+        if module.learns_interest:
+            networks[INTEREST_COMPONENT] = module.interest
         parameters = {component: self.get_parameters(network) for component, network in networks.items()}
         if config.selection_lr is not None:
             table = module.policy.core.option_table
@@ -313,8 +339,9 @@ class SOCTorchLearner(TorchLearner):
                 TERMINATION_MARGIN: terms["margin_per_option"].mean(),
             }
         )
-        if OPTION_STATE_INFORMATION in terms:
-            metrics[OPTION_STATE_INFORMATION] = terms[OPTION_STATE_INFORMATION]
+        for name in (OPTION_STATE_INFORMATION, MEAN_INTEREST):
+            if name in terms:
+                metrics[name] = terms[name]
         self.metrics.log_dict(metrics, key=module_id, window=1)
         return sum(terms[name] for name in LOSS_NAMES if name in terms)
 

@@ -141,6 +141,9 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
             # q(omega | s) on the first critic trunk's features (detached by the Learner): which option is in use here.
             # Only the Learner trains and reads it, so EnvRunners' inference-only modules go without.
             self.discriminator = torch.nn.Linear(cfg["critic_hidden_size"], self.num_options)
+        if cfg.get("interest_functions"):
+            # I(s, omega) on the first critic trunk's features (detached): EnvRunners act with it too.
+            self.interest = torch.nn.Linear(cfg["critic_hidden_size"], self.num_options)
 
     @property
     def learns_alpha(self) -> bool:
@@ -153,6 +156,25 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
     @property
     def learns_diversity(self) -> bool:
         return self.option_diversity > 0.0
+
+    @property
+    def learns_interest(self) -> bool:
+        return hasattr(self, "interest")
+
+    def option_probs(self, q_psi: torch.Tensor, critic_features: torch.Tensor) -> torch.Tensor:
+        """The policy over options that acts, ``[*B, O]``: pi_Omega on ``q_psi``, reweighted by the interest in
+        the state when it is learned (``critic_features [*B, H]``: the first critic trunk's, detached here)."""
+        cfg = self.model_config
+        probs = pi_omega.policy_over_options_probs(
+            q_psi, cfg["option_selection"], cfg["option_epsilon"], cfg["option_temperature"]
+        )
+        if not self.learns_interest:
+            return probs
+        return pi_omega.interest_weighted_probs(probs, self.interest_of(critic_features))
+
+    def interest_of(self, critic_features: torch.Tensor) -> torch.Tensor:
+        """I(s, .) in (0, 1), ``[*B, O]``, from the first critic trunk's features (no gradient to the critic)."""
+        return torch.sigmoid(self.interest(critic_features.detach()))
 
     def margin(self, fixed: float) -> torch.Tensor:
         """The termination margin xi of each option ``[O]``: learned, or ``fixed`` for all."""
@@ -216,7 +238,8 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
             ends = beta_previous > GREEDY_TERMINATION_THRESHOLD
         fired = ends & ~episode_start
         switched = fired | episode_start
-        option = pi_omega.call_and_return_option(previous, fired, self._select_options(q_psi, explore), episode_start)
+        chosen = self._select_options(q_psi, hidden[0, :, 0], explore)
+        option = pi_omega.call_and_return_option(previous, fired, chosen, episode_start)
 
         dist_inputs, policy_state = self.policy.unroll(
             features.unsqueeze(1), option.unsqueeze(1), {"h": state["policy_h"], "c": state["policy_c"]}
@@ -239,18 +262,16 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
             },
         }
 
-    def _select_options(self, q_psi: torch.Tensor, explore: bool) -> torch.Tensor:
-        """The policy over options: greedy at inference, a draw from pi_Omega when exploring.
+    def _select_options(self, q_psi: torch.Tensor, critic_features: torch.Tensor, explore: bool) -> torch.Tensor:
+        """The policy over options: a draw from it when exploring; at inference its most likely option, which
+        without interest functions is the greedy one on ``q_psi``.
 
-        pi_Omega is the distribution whose expectation the Learner's ``option_value="policy"`` takes.
+        It is the distribution whose expectation the Learner's ``option_value="policy"`` takes.
         """
-        if not explore:
+        if not explore and not self.learns_interest:
             return q_psi.argmax(dim=-1)
-        cfg = self.model_config
-        probs = pi_omega.policy_over_options_probs(
-            q_psi, cfg["option_selection"], cfg["option_epsilon"], cfg["option_temperature"]
-        )
-        return pi_omega.sample_options(probs)
+        probs = self.option_probs(q_psi, critic_features)
+        return pi_omega.sample_options(probs) if explore else probs.argmax(dim=-1)
 
     def _sample_actions(self, dist_inputs: torch.Tensor, explore: bool) -> torch.Tensor:
         if self.discrete:
