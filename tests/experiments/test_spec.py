@@ -268,6 +268,7 @@ EXPECTED_TRIALS = {
     "study_options_normalised_prior.yaml": 4 * 3,
     "study_options_normalised_prior_doorkey.yaml": 5,
     "study_options_softmax.yaml": 4 * 3,
+    "study_options_interest.yaml": 4 * 3,
     "study_options_normalised_centred.yaml": 2 * 3,
     "study_division_init.yaml": 4 * 4,
     "study_mechanism_selection.yaml": 3 * 4,
