@@ -57,9 +57,8 @@ MARGIN_COMPONENT = "margin"
 DISCRIMINATOR_COMPONENT = "discriminator"
 SELECTION_COMPONENT = "selection"
 INTEREST_COMPONENT = "interest"
-"""Optimizer names: one per component; ``alpha``, ``margin``, ``discriminator`` and ``interest`` only when they are
-learned,
-``selection`` (W^P alone, out of the actor's) only when ``selection_lr`` is a rate above 0."""
+"""Optimizer names: one per component; ``alpha``, ``margin``, ``discriminator`` and ``interest`` only when they
+are learned, ``selection`` (W^P alone, out of the actor's) only when ``selection_lr`` is a rate above 0."""
 KEPT_ON_RESET = {ALPHA_COMPONENT: "temperature.", MARGIN_COMPONENT: "margins."}
 """What a network reset leaves alone, by optimizer name: the dual variables (a learned alpha and margin), whose
 module state lives under these prefixes; they track targets, not features, so a fresh start would only undo them."""
