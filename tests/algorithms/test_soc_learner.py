@@ -357,6 +357,20 @@ def test_selection_lr_gives_w_p_an_optimiser_of_its_own_and_zero_freezes_it():
         assert module.policy.core.value_proj.weight.grad.abs().sum() > 0, "the rest of the actor learns"
 
 
+def test_a_network_reset_keeps_a_frozen_w_p_and_redraws_a_trained_one():
+    config = SOCConfig().environment(MINIGRID)
+    for lr in (0.0, None):
+        learner = config.copy().training(selection_lr=lr).build_learner(env=make_env(MINIGRID))
+        core = learner.module["default_policy"].unwrapped().policy.core
+        table, values = core.option_table.detach().clone(), core.value_proj.weight.detach().clone()
+        learner.reset_networks()
+        assert not torch.equal(core.value_proj.weight, values), "the rest of the actor restarts"
+        if lr == 0:
+            assert torch.equal(core.option_table, table), "a frozen W^P is the run's one draw"
+        else:
+            assert not torch.equal(core.option_table, table), "a trained W^P restarts with the actor"
+
+
 @pytest.mark.parametrize(
     "config, message",
     [

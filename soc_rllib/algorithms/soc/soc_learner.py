@@ -62,6 +62,8 @@ are learned, ``selection`` (W^P alone, out of the actor's) only when ``selection
 KEPT_ON_RESET = {ALPHA_COMPONENT: "temperature.", MARGIN_COMPONENT: "margins."}
 """What a network reset leaves alone, by optimizer name: the dual variables (a learned alpha and margin), whose
 module state lives under these prefixes; they track targets, not features, so a fresh start would only undo them."""
+FROZEN_SELECTION_KEY = "policy.core.option_table"
+"""W^P's key in the module's state dict: kept on a reset where ``selection_lr`` is 0."""
 LOGGED_METRICS = (
     INTER_Q_LOSS,
     INTRA_Q_LOSS,
@@ -350,14 +352,18 @@ class SOCTorchLearner(TorchLearner):
         The fresh weights are those of a new module built from this one's spec (so every custom
         initialisation, e.g. ``termination_bias_init``, holds), copied into the existing parameters,
         which the optimisers keep referencing; the target critics restart equal to the critics.
+        A frozen W^P (``selection_lr: 0``) is kept too: it is the run's one draw of the options'
+        mechanism sets, which a reset would otherwise replace mid-run.
         """
         fresh_modules = MultiRLModuleSpec.from_module(self.module).build()
+        kept_prefixes = tuple(KEPT_ON_RESET.values())
+        if self.config.selection_lr == 0:
+            kept_prefixes += (FROZEN_SELECTION_KEY,)
         for module_id, module in self.module._rl_modules.items():
             module = module.unwrapped()
             fresh_module = fresh_modules[module_id].unwrapped()
             fresh_module.make_target_networks()  # as the Learner did for this module: the two state dicts match
             fresh = fresh_module.state_dict()
-            kept_prefixes = tuple(KEPT_ON_RESET.values())
             missing, unexpected = module.load_state_dict(
                 {key: value for key, value in fresh.items() if not key.startswith(kept_prefixes)}, strict=False
             )
