@@ -26,6 +26,7 @@ import json
 import os
 import platform
 import shutil
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -141,7 +142,9 @@ def ended(curve: list[dict[str, float]], budget: int, target: float) -> bool:
 
 
 def row_table(runs: list[dict[str, Any]], seeds: list[int], target: float) -> list[str]:
-    """The table of one row: a line per seed (reached, not reached within its budget, or not run) and the mean."""
+    """The table of one row: a line per seed (reached, not reached within its budget, or not run), the mean over
+    the seeds that reached and the median over every run, a run that did not reach counted at its budget (the
+    issue-27 bar compares medians, so that one slow seed does not decide it)."""
     by_seed = {run["seed"]: run for run in runs}
     lines = [
         (
@@ -150,7 +153,7 @@ def row_table(runs: list[dict[str, Any]], seeds: list[int], target: float) -> li
         ),
         "|---|---|---|---|---|---|---|",
     ]
-    reached = []
+    reached, counted = [], []
     for seed in seeds:
         run = by_seed.get(seed)
         if run is None:
@@ -159,6 +162,7 @@ def row_table(runs: list[dict[str, Any]], seeds: list[int], target: float) -> li
         hit = first_reaching(run["curve"], target)
         last = run["curve"][-1]
         ran = f"{last['eval_return']:.2f} | {last['env_steps']:,.0f} | {last['seconds']:.0f}"
+        counted.append(hit or {"env_steps": run["budget_env_steps"], "seconds": last["seconds"]})
         if hit is None:
             lines.append(f"| {seed} | not reached within {run['budget_env_steps']:,} | — | — | {ran} |")
         else:
@@ -175,6 +179,13 @@ def row_table(runs: list[dict[str, Any]], seeds: list[int], target: float) -> li
         )
     else:
         lines.append(f"| mean ± std | none of {len(seeds)} reached | | | | | |")
+    if counted:
+        unreached = len(counted) - len(reached)
+        label = f"median of {len(counted)} run{'s' * (len(counted) > 1)}" + (
+            f" ({unreached} not reached, counted at the budget and its run seconds)" if unreached else ""
+        )
+        steps, seconds = (statistics.median(hit[name] for hit in counted) for name in ("env_steps", "seconds"))
+        lines.append(f"| {label} | {steps:,.0f} | {seconds:.0f} | | | | |")
     return lines
 
 
@@ -217,7 +228,8 @@ def markdown(results: dict[str, Any], rows: list[str], seeds: list[int]) -> str:
             "is the sum of those evaluations' `timers/evaluation_s`. The one checkpoint, at a run's end, is in "
             "'run seconds' (and in 'seconds to it' when the last evaluation is the first to reach the target). "
             "Ray's and Tune's start before the trial is in none of them; each run's whole call is listed below "
-            "the machine. The mean ± sample std is over the seeds that reached the target. A run that reaches "
+            "the machine. The mean ± sample std is over the seeds that reached the target; the median is over every "
+            "run, one that did not reach counted at its budget and its run seconds (a lower bound). A run that reaches "
             "the target stops there, so its 'final eval return' is that evaluation's."
         ),
         "",

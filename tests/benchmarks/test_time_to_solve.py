@@ -119,7 +119,10 @@ def test_the_table_gives_mean_and_std_over_the_seeds_that_reached_and_names_the_
     assert "| 2 | not reached within 500,000 | — | — | 0.50 | 500,000 | 1900 |" in text
     # Seeds 0 and 1 reached: 20,000 and 10,000 env steps, 80 and 50 s, 9 and 6 s of evaluation.
     assert "| mean ± std (2 of 3 reached) | 15,000 ± 7,071 | 65 ± 21 | 8 ± 2 | | | |" in text
+    # The median of 20,000, 10,000 and seed 2 at its budget; of 80, 50 and seed 2's 1900 run seconds.
+    assert "| median of 3 runs (1 not reached, counted at the budget and its run seconds) | 20,000 | 80 |" in text
     oc = text[text.index("## OC") :]
+    assert "| median of 1 run (1 not reached, counted at the budget and its run seconds) | 500,000 | 1500 |" in oc
     assert "| mean ± std | none of 3 reached |" in oc
     assert "| 1 | not run (`--resume` runs it) |" in oc
     assert "## PPO-MiniGrid" not in text  # neither asked for nor run
