@@ -119,10 +119,9 @@ DOMAIN_DEPARTURES = MappingProxyType(
 
 @dataclass(frozen=True)
 class Tuned:
-    """A library setting the thesis does not print, set by one domain's preset: its value, the config's, why."""
+    """A library setting the thesis does not print, set by one domain's preset away from the config's default."""
 
     value: Any
-    default: Any
     reason: str
 
 
@@ -132,7 +131,6 @@ DOMAIN_TUNED = MappingProxyType(
             {
                 "replay_ratio": Tuned(
                     64.0,
-                    32.0,
                     "issue 27's confirmation on DoorKey-6x6 (search_doorkey.md, fourth and fifth pieces): at 64 SOC "
                     "reached eval 0.8 first on all 4 seeds run to the end, at 141k-201k env steps against 180k-460k "
                     "at 32, which meets the rule fixed before the first run; OC takes it too, so that OC stays SOC "

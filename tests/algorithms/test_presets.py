@@ -62,7 +62,7 @@ def test_tuned_settings_name_a_known_domain_and_differ_from_the_configs_default(
     assert set(DOMAIN_TUNED) <= set(PRESETS)
     for domain, settings in DOMAIN_TUNED.items():
         for key, setting in settings.items():
-            assert setting.default == getattr(SOCConfig(), key) != setting.value, (domain, key)
+            assert getattr(SOCConfig(), key) != setting.value, (domain, key)
             assert preset(domain)[key] == setting.value, (domain, key)
             assert key not in preset(domain + THESIS_SUFFIX), (domain, key)
             assert len(setting.reason) > 40, (domain, key)

@@ -109,7 +109,7 @@ def test_a_carried_trial_whose_preset_changed_is_refused_one_that_runs_again_is_
     (earlier / "experiment_spec.json").write_text(json.dumps(stored))
     assert [run.seed for run in carry_over(spec, earlier).runs] == [0]
 
-    changed = {"minigrid-empty": {"td_lambda": presets.Tuned(0.5, 0.9, "a test's")}}
+    changed = {"minigrid-empty": {"td_lambda": presets.Tuned(0.5, "a test's")}}
     monkeypatch.setattr(presets, "DOMAIN_TUNED", changed)
     with pytest.raises(SpecError, match=r"seed=0: td_lambda default -> 0\.5 \(its preset or the code changed\)"):
         carry_over(load_spec(spec_path), earlier)

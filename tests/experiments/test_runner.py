@@ -185,7 +185,7 @@ def test_resume_refuses_a_changed_preset(tmp_path, monkeypatch):
     experiment_dir.mkdir(parents=True)
     write_spec(load_spec(spec_path), str(experiment_dir))
     (experiment_dir / TUNER_STATE_FILE).write_bytes(b"")
-    monkeypatch.setattr(presets, "DOMAIN_TUNED", {"minigrid-empty": {"tau": presets.Tuned(0.1, 0.05, "a test's")}})
+    monkeypatch.setattr(presets, "DOMAIN_TUNED", {"minigrid-empty": {"tau": presets.Tuned(0.1, "a test's")}})
     with pytest.raises(SpecError, match=r"first difference: OC \| .* seed=0: tau default -> 0\.1"):
         run_experiment(spec_path, storage=tmp_path / "results", resume=True)
 
