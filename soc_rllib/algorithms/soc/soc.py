@@ -389,8 +389,9 @@ class SOCConfig(AlgorithmConfig):
                 time that many more have been sampled, the networks (critics and their
                 targets, intra-option policy, termination, discriminator) start again from
                 a fresh initialisation with fresh optimiser state, the replay buffer, a
-                learned alpha or margin and a frozen W^P (``selection_lr: 0``) kept: the resets that let high replay ratios keep
-                learning (Nikishin et al. 2022; D'Oro et al. 2023). Not in the thesis.
+                learned alpha or margin and a frozen W^P (``selection_lr: 0``) kept: the
+                resets that let high replay ratios keep learning (Nikishin et al. 2022;
+                D'Oro et al. 2023). Not in the thesis.
             init_seed: None (default): the networks' initial weights are drawn from the
                 run's ``seed`` like everything else; an integer: they are drawn from it
                 alone, while the environments, actions, options and replay still follow
