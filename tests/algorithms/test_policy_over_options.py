@@ -119,3 +119,14 @@ def test_interest_reweights_pi_omega_and_an_option_of_no_interest_is_never_chose
     assert (drawn != 2).all() and (drawn == 0).float().mean() == pytest.approx(0.2, abs=0.03)
     with pytest.raises(ValueError, match="interest"):
         P.interest_weighted_probs(probs, interest[:, :2])
+
+
+def test_the_configured_policy_over_options_takes_the_interest_and_passes_its_gradient():
+    q = T([[0.0, 2.0, 1.0]])
+    interest = T([[1.0, 0.5, 0.25]]).requires_grad_()
+    weighted = P.policy_over_options_probs(q, "epsilon_greedy", 0.3, 1.0, interest)
+    # pi_Omega (0.1, 0.8, 0.1) weighted by the interest: 0.1, 0.4, 0.025 over a sum 0.525.
+    assert close(weighted, [[0.1 / 0.525, 0.4 / 0.525, 0.025 / 0.525]])
+    weighted[0, 0].backward()
+    assert interest.grad is not None and interest.grad.abs().sum() > 0
+    assert close(P.policy_over_options_probs(q, "epsilon_greedy", 0.3, 1.0), [[0.1, 0.8, 0.1]])

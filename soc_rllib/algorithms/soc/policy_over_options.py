@@ -50,8 +50,11 @@ def boltzmann_option_probs(q_psi: Tensor, temperature: float) -> Tensor:
     return torch.softmax(q_psi / temperature, dim=-1)
 
 
-def policy_over_options_probs(q_psi: Tensor, selection: str, epsilon: float, temperature: float) -> Tensor:
-    """pi_Omega(. | s) of the configured policy over options, so acting and V_psi use one distribution.
+def policy_over_options_probs(
+    q_psi: Tensor, selection: str, epsilon: float, temperature: float, interest: Tensor | None = None
+) -> Tensor:
+    """pi_Omega(. | s) of the configured policy over options, so acting, V_psi and the interest loss use one
+    distribution.
 
     Args:
         q_psi: shape ``[*B, n_options]``.
@@ -59,15 +62,19 @@ def policy_over_options_probs(q_psi: Tensor, selection: str, epsilon: float, tem
             ``"boltzmann"`` (:func:`boltzmann_option_probs`).
         epsilon: used by epsilon-greedy only.
         temperature: used by Boltzmann only.
+        interest: I(s, .) ``[*B, n_options]`` where interest functions are learned: the result is then
+            pi_{I,Omega} (:func:`interest_weighted_probs`), with the gradient to ``interest`` kept.
 
     Returns:
         Shape ``[*B, n_options]``, rows summing to 1.
     """
     if selection == "epsilon_greedy":
-        return epsilon_greedy_option_probs(q_psi, epsilon)
-    if selection == "boltzmann":
-        return boltzmann_option_probs(q_psi, temperature)
-    raise ValueError(f"`selection` must be 'epsilon_greedy' or 'boltzmann', got {selection!r}.")
+        probs = epsilon_greedy_option_probs(q_psi, epsilon)
+    elif selection == "boltzmann":
+        probs = boltzmann_option_probs(q_psi, temperature)
+    else:
+        raise ValueError(f"`selection` must be 'epsilon_greedy' or 'boltzmann', got {selection!r}.")
+    return probs if interest is None else interest_weighted_probs(probs, interest)
 
 
 def interest_weighted_probs(option_probs: Tensor, interest: Tensor) -> Tensor:

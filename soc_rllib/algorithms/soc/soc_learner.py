@@ -45,7 +45,7 @@ from soc_rllib.algorithms.soc.columns import (
     TERMINATION_MARGIN,
     active_mechanism_metric,
 )
-from soc_rllib.algorithms.soc.policy_over_options import interest_weighted_probs, policy_over_options_probs
+from soc_rllib.algorithms.soc.policy_over_options import policy_over_options_probs
 from soc_rllib.algorithms.target_networks import polyak_update
 from soc_rllib.algorithms.tensor_ops import masked_mean
 from soc_rllib.algorithms.threads import set_threads_in_learner_actor
@@ -95,9 +95,13 @@ def configured_state_value(q_psi: torch.Tensor, config, interest: torch.Tensor |
     """
     if config.option_value == "max":
         return losses.state_values(q_psi)
-    probs = policy_over_options_probs(q_psi, config.option_selection, config.option_epsilon, config.option_temperature)
-    if interest is not None:
-        probs = interest_weighted_probs(probs, interest.detach())
+    probs = policy_over_options_probs(
+        q_psi,
+        config.option_selection,
+        config.option_epsilon,
+        config.option_temperature,
+        None if interest is None else interest.detach(),
+    )
     return losses.state_values(q_psi, probs)
 
 
@@ -250,11 +254,11 @@ def soc_loss_terms(module, config, batch: dict[str, Any], fwd_out: dict[str, tor
         **diversity,
     }
     if module.learns_interest:
-        probs_next = policy_over_options_probs(
-            q_psi_next_online, config.option_selection, config.option_epsilon, config.option_temperature
+        interest_probs_next = policy_over_options_probs(
+            q_psi_next_online, config.option_selection, config.option_epsilon, config.option_temperature, interest_next
         )
         terms[INTEREST_LOSS] = losses.interest_loss(
-            interest_weighted_probs(probs_next, interest_next),
+            interest_probs_next,
             q_psi_next_online,
             beta_next,
             batch[Columns.TERMINATEDS],

@@ -165,12 +165,10 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
         """The policy over options that acts, ``[*B, O]``: pi_Omega on ``q_psi``, reweighted by the interest in
         the state when it is learned (``critic_features [*B, H]``: the first critic trunk's, detached here)."""
         cfg = self.model_config
-        probs = pi_omega.policy_over_options_probs(
-            q_psi, cfg["option_selection"], cfg["option_epsilon"], cfg["option_temperature"]
+        interest = self.interest_of(critic_features) if self.learns_interest else None
+        return pi_omega.policy_over_options_probs(
+            q_psi, cfg["option_selection"], cfg["option_epsilon"], cfg["option_temperature"], interest
         )
-        if not self.learns_interest:
-            return probs
-        return pi_omega.interest_weighted_probs(probs, self.interest_of(critic_features))
 
     def interest_of(self, critic_features: torch.Tensor) -> torch.Tensor:
         """I(s, .) in (0, 1), ``[*B, O]``, from the first critic trunk's features (no gradient to the critic)."""
