@@ -7,6 +7,9 @@ its seeds, then mixes budgets (issue 27: the preset's point had one seed stopped
 reached the rung; the mean of their objectives there is compared with the earlier points' means at that rung,
 and a point below the cutoff has every seed still running stopped. A seed that reaches a rung before the
 others goes on meanwhile: it is judged with them.
+
+Tune saves no scheduler's state with the experiment, so a resumed search would judge its points against
+empty rungs; ``PointASHAState``, a callback (whose state Tune does save, beside the trials'), keeps it.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 import numpy as np
+from ray.tune import Callback
 from ray.tune.schedulers import FIFOScheduler, TrialScheduler
 
 from soc_rllib.experiments.planning import asha_rungs
@@ -133,6 +137,35 @@ class PointASHA(FIFOScheduler):
             return None
         return self._sign * float(np.nanpercentile(judged, (1 - 1 / self._reduction_factor) * 100))
 
+    def state(self) -> dict[str, Any]:
+        """What a resumed search needs to judge as this one would: the rungs, the half-judged points, the cut."""
+        return {"judged": self._judged, "waiting": self._waiting, "stopped_points": self._stopped_points}
+
+    def load_state(self, state: Mapping[str, Any]) -> None:
+        """Take over a saved :meth:`state`, which holds the carried points' means too (they entered its rungs)."""
+        if sorted(state["judged"]) != self._rungs:
+            raise ValueError(f"saved rungs {sorted(state['judged'])} are not this scheduler's {self._rungs}")
+        self._judged = {rung: list(values) for rung, values in state["judged"].items()}
+        self._waiting = {key: dict(values) for key, values in state["waiting"].items()}
+        self._stopped_points = set(state["stopped_points"])
+
     def debug_string(self) -> str:
         rungs_text = " | ".join(f"{rung:,}: {len(self._judged[rung])} point(s)" for rung in self._rungs)
         return f"Using PointASHA ({self._seeds_per_point} seed(s) a point): {len(self._stopped_points)} stopped; {rungs_text}"
+
+
+class PointASHAState(Callback):
+    """Saves a :class:`PointASHA`'s state with Tune's experiment state and gives it back on a resume.
+
+    Tune pickles the TuneConfig and the RunConfig together, so after ``Tuner.restore`` this callback still
+    holds the scheduler the restored run judges with.
+    """
+
+    def __init__(self, scheduler: PointASHA):
+        self.scheduler = scheduler
+
+    def get_state(self) -> dict[str, Any]:
+        return {"point_asha": self.scheduler.state()}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        self.scheduler.load_state(state["point_asha"])

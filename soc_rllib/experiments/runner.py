@@ -39,7 +39,7 @@ from soc_rllib.algorithms.threads import set_learner_threads
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.metrics import auc_normalised
 from soc_rllib.experiments.planning import asha_rungs, estimate_left, plan
-from soc_rllib.experiments.point_asha import PointASHA, finite_mean
+from soc_rllib.experiments.point_asha import PointASHA, PointASHAState, finite_mean
 from soc_rllib.experiments.report import (
     PARAMS_FILE,
     RESULT_FILE,
@@ -481,7 +481,10 @@ def _new_tuner(spec: ExperimentSpec, trainable, storage_path: str, verbose: int,
             failure_config=tune.FailureConfig(max_failures=spec.max_failures),
             checkpoint_config=tune.CheckpointConfig(num_to_keep=spec.checkpoints_to_keep),
             verbose=TUNE_VERBOSITY[verbose],
-            callbacks=[EvaluationLines()] if verbose == 1 else [],
+            callbacks=[
+                *([EvaluationLines()] if verbose == 1 else []),
+                *([PointASHAState(scheduler)] if scheduler else []),  # Tune saves no scheduler's state itself
+            ],
         ),
     )
 

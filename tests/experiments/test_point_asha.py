@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import signal
 from types import SimpleNamespace
 
 import pytest
@@ -9,7 +11,7 @@ from tiny_experiment import collected_search, search_plan
 
 from soc_rllib.experiments import load_spec
 from soc_rllib.experiments import result_keys as keys
-from soc_rllib.experiments.point_asha import PointASHA, point_of
+from soc_rllib.experiments.point_asha import PointASHA, PointASHAState, point_of
 from soc_rllib.experiments.runner import _new_tuner, carry_over, write_spec
 from soc_rllib.experiments.trials import REPEAT_INDEX
 
@@ -117,6 +119,8 @@ def test_a_carried_search_gives_the_scheduler_its_points_means_at_each_rung_they
     built = _new_tuner(spec, lambda config: None, str(tmp_path / "results"), verbose=0, carried=carried)
     made = built._local_tuner._tune_config.scheduler
     assert isinstance(made, PointASHA) and made._seeds_per_point == 2
+    kept = [callback for callback in built._local_tuner._run_config.callbacks if isinstance(callback, PointASHAState)]
+    assert len(kept) == 1 and kept[0].scheduler is made, "the scheduler's state is saved with the experiment's"
     assert made.cutoff(1000) == pytest.approx(0.15 + (0.2 - 0.15) / 2), "the carried points' median"
 
 
@@ -148,3 +152,70 @@ def test_through_tune_a_strong_point_keeps_its_weak_seed_and_a_weak_point_is_sto
     assert reached[(0.4, 0)] == reached[(0.4, 1)] == 4000, "the first point judged passes"
     assert reached[(0.9, 1)] == 4000, "the weak seed of a strong point is trained to the budget"
     assert min(reached[(0.1, 0)], reached[(0.1, 1)]) == 1000, "the weak point is stopped where it was judged"
+
+
+def test_a_saved_state_is_taken_over_and_one_of_other_rungs_is_refused():
+    asha = scheduler()
+    report(asha, 0.1, 0, 10, 0.4)
+    report(asha, 0.1, 1, 10, 0.6)  # point 0.1 judged at rung 10: 0.5
+    report(asha, 0.2, 0, 10, 0.1)  # half of point 0.2
+    resumed = scheduler()
+    resumed.load_state(asha.state())
+    assert resumed.cutoff(10) == pytest.approx(0.5)
+    assert report(resumed, 0.2, 1, 10, 0.1) == STOP, "point 0.2's first seed counts after the resume"
+    other = PointASHA("t", max_t=90, grace_period=30, reduction_factor=3, seeds_per_point=2)
+    with pytest.raises(ValueError, match="rungs"):
+        other.load_state(asha.state())
+
+
+def test_through_tune_a_resumed_search_cuts_against_the_points_judged_before_the_stop(ray_session, tmp_path):
+    from ray import tune
+
+    # One trial at a time, in grid order: points 0.4 and 0.9 (both seeds) before the stop, point 0.1 after it.
+    # Judged against them at the 1,000 rung (means 0.4 and 0.5), point 0.1 (mean 0.1) is stopped there; with
+    # the empty rungs of a scheduler that lost its state, it would be the first point judged and go on.
+    slopes = {(0.4, 0): 0.45, (0.4, 1): 0.35, (0.9, 0): 0.9, (0.9, 1): 0.1, (0.1, 0): 0.1, (0.1, 1): 0.1}
+    stop_flag = tmp_path / "interrupt after four trials"
+    stop_flag.touch()
+
+    def rising(config):
+        slope = slopes[(config["search"]["slope"], config[REPEAT_INDEX])]
+        for step in range(1, 5):
+            tune.report({keys.ENV_STEPS: step * 1000, keys.AUC_TO_DATE: slope * step})
+
+    class InterruptAfterFourTrials(tune.Callback):
+        """Interrupts the run as Ctrl-C does (Tune takes SIGUSR1 as it takes SIGINT) once four trials have ended."""
+
+        def __init__(self):
+            self.ended = 0
+
+        def on_trial_complete(self, iteration, trials, trial, **info):
+            self.ended += 1
+            if self.ended == 4 and stop_flag.exists():
+                os.kill(os.getpid(), signal.SIGUSR1)
+
+    asha = PointASHA(keys.ENV_STEPS, max_t=4000, grace_period=1000, reduction_factor=2, seeds_per_point=2)
+    tuner = tune.Tuner(
+        rising,
+        param_space={"search": {"slope": tune.grid_search([0.4, 0.9, 0.1])}, REPEAT_INDEX: tune.grid_search([0, 1])},
+        tune_config=tune.TuneConfig(metric=keys.AUC_TO_DATE, mode="max", scheduler=asha, max_concurrent_trials=1),
+        run_config=tune.RunConfig(
+            name="point_asha_resume",
+            storage_path=str(tmp_path),
+            verbose=0,
+            callbacks=[PointASHAState(asha), InterruptAfterFourTrials()],
+        ),
+    )
+    before = {(result.config["search"]["slope"], result.config[REPEAT_INDEX]): result.metrics for result in tuner.fit()}
+    assert not before.get((0.1, 1)), "the stop came before point 0.1's seed 1 reported"
+
+    stop_flag.unlink()
+    resumed = tune.Tuner.restore(str(tmp_path / "point_asha_resume"), rising, resume_unfinished=True)
+    results = resumed.fit()
+    assert not results.errors
+    reached = {
+        (result.config["search"]["slope"], result.config[REPEAT_INDEX]): result.metrics[keys.ENV_STEPS]
+        for result in results
+    }
+    assert reached[(0.4, 0)] == reached[(0.4, 1)] == reached[(0.9, 0)] == reached[(0.9, 1)] == 4000
+    assert reached[(0.1, 1)] == 1000, "the weak point is cut against the points judged before the stop"
