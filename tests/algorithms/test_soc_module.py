@@ -13,7 +13,15 @@ from ray.rllib.env.single_agent_episode import SingleAgentEpisode
 
 from soc_rllib import OCConfig, SOCConfig
 from soc_rllib.algorithms.network_settings import NETWORK_DEFAULTS
-from soc_rllib.algorithms.soc.columns import BETA_FIRED, LOSS_MASK, OPTION, OPTION_SWITCHED, OPTIONS, SEQUENCE_LENGTHS
+from soc_rllib.algorithms.soc.columns import (
+    BETA,
+    BETA_FIRED,
+    LOSS_MASK,
+    OPTION,
+    OPTION_SWITCHED,
+    OPTIONS,
+    SEQUENCE_LENGTHS,
+)
 from soc_rllib.algorithms.soc.sequence_replay import SequenceEpisodeReplayBuffer
 from soc_rllib.algorithms.soc.soc_rl_module import SOCTorchRLModule
 from soc_rllib.envs import make_env
@@ -42,6 +50,16 @@ def act(module, obs, state, explore=True):
     with torch.no_grad():
         out = module.forward_exploration(batch) if explore else module.forward_inference(batch)
     return out, out[Columns.STATE_OUT]
+
+
+@pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])
+def test_acting_records_no_autograd_graph_even_where_gradients_are_on(config_cls):
+    module = build_module(config_cls, "MiniGrid-DoorKey-6x6-v0")
+    batch = {Columns.OBS: torch.rand(3, 1, 7, 7, 3) * 10, Columns.STATE_IN: batched_initial_state(module, 3)}
+    with torch.enable_grad():
+        for out in (module.forward_exploration(batch), module.forward_inference(batch)):
+            tensors = [out[Columns.ACTIONS], out[BETA], *out[Columns.STATE_OUT].values()]
+            assert not any(tensor.requires_grad for tensor in tensors)
 
 
 @pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])

@@ -216,7 +216,13 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
     def _forward_exploration(self, batch: dict[str, Any], **kwargs) -> dict[str, Any]:
         return self._act(batch, explore=True)
 
+    @torch.no_grad()
     def _act(self, batch: dict[str, Any], explore: bool) -> dict[str, Any]:
+        """One step of acting for every env: beta, the option (call-and-return), the action, the next state.
+
+        No autograd graph, as in RLlib's own ``_forward_exploration``: nothing trains through acting, and the
+        encoders take their faster no-gradient pooling.
+        """
         obs = batch[Columns.OBS]  # [N, 1, ...]: RLlib adds a time axis for stateful modules
         state = batch[Columns.STATE_IN]
         hidden, critic_state = self.critics.unroll(obs, {"h": state["critic_h"], "c": state["critic_c"]})
