@@ -51,7 +51,7 @@ from soc_rllib.experiments.report import (
 )
 from soc_rllib.experiments.spec import ExperimentSpec, SpecError, load_spec
 from soc_rllib.experiments.storage import display, exists, is_uri, join, read_text, resolve, safe_label, write_text
-from soc_rllib.experiments.trial_config import build_algorithm_config, resolved_settings
+from soc_rllib.experiments.trial_config import build_algorithm_config, class_defaults, resolved_settings
 from soc_rllib.experiments.trials import Trial, trial_key_of, trial_seed
 
 RUNNER_STATE_FILE = "runner_state.json"
@@ -182,7 +182,7 @@ def _first_difference(
     )
     changed += [key for key in RESUME_SETTINGS if key in stored and stored[key] != getattr(spec, key)]
     if not changed:
-        changed += _changed_settings(stored.get(RESOLVED_SETTINGS), spec, settings_of)
+        changed += _changed_settings(stored, spec, settings_of)
     if "search" in stored and _search_document(stored["search"], more_samples) != _search_document(
         _search_as_stored(spec), more_samples
     ):
@@ -192,23 +192,34 @@ def _first_difference(
 
 RESOLVED_SETTINGS = "resolved_settings"
 """``experiment_spec.json``'s key for each trial's ``resolved_settings``."""
+CLASS_DEFAULTS = "class_defaults"
+"""``experiment_spec.json``'s key for each planned algorithm's ``class_defaults``, which they are measured from."""
 
 
-def _changed_settings(
-    stored: dict[str, dict[str, Any]] | None, spec: ExperimentSpec, keys: set[str] | None
-) -> list[str]:
-    """The trials (of ``keys``; all if None) whose resolved settings differ from the stored ones, each with what
-    changed. A directory stored before they were (``stored`` None) is not compared."""
-    if stored is None:
+def _changed_settings(stored: dict[str, Any], spec: ExperimentSpec, keys: set[str] | None) -> list[str]:
+    """The trials (of ``keys``; all if None) whose settings differ from those the stored plan resolved, each
+    with what changed: a preset's value, or (where the plan stored them) a default of the config class.
+
+    A directory stored before the resolved settings were (or the class defaults) does not compare them. A
+    default that only one side has (one RLlib added or dropped) is not compared either.
+    """
+    resolved = stored.get(RESOLVED_SETTINGS)
+    if resolved is None:
         return []
+    defaults_then = stored.get(CLASS_DEFAULTS, {})
+    planned = {trial.algorithm_name for trial in spec.trials}
+    defaults_now = {name: class_defaults(name) for name in planned if name in defaults_then}
     changed = []
     for trial in spec.trials:
         if keys is not None and trial.trial_key not in keys:
             continue
-        before, now = stored.get(trial.trial_key, {}), resolved_settings(trial)
-        differing = sorted(name for name in before.keys() | now.keys() if before.get(name) != now.get(name))
+        then, now = defaults_then.get(trial.algorithm_name, {}), defaults_now.get(trial.algorithm_name, {})
+        shared = then.keys() & now.keys()
+        before = {**{name: then[name] for name in shared}, **resolved.get(trial.trial_key, {})}
+        after = {**{name: now[name] for name in shared}, **resolved_settings(trial)}
+        differing = sorted(name for name in before.keys() | after.keys() if before.get(name) != after.get(name))
         if differing:
-            what = ", ".join(f"{name} {_shown(before, name)} -> {_shown(now, name)}" for name in differing)
+            what = ", ".join(f"{name} {_shown(before, name)} -> {_shown(after, name)}" for name in differing)
             changed.append(f"{trial.trial_key}: {what} (its preset or the code changed)")
     return changed
 
@@ -344,7 +355,7 @@ def carry_over(spec: ExperimentSpec, carry_from: str | Path, resume: bool = Fals
         )
     experiment = load_experiment(earlier)
     carried = _carried_points(spec, experiment.ended_runs()) if searched else Carried(experiment.complete_runs())
-    changed = _changed_settings(stored.get(RESOLVED_SETTINGS), spec, {run.trial_key for run in carried.runs})
+    changed = _changed_settings(stored, spec, {run.trial_key for run in carried.runs})
     if changed:
         raise SpecError(
             f"{spec.source}: carry_from {earlier} ran a trial with other settings than it has now ({changed[0]}); "
@@ -400,6 +411,9 @@ def write_spec(spec: ExperimentSpec, experiment_dir: str) -> None:
         "search": _search_as_stored(spec),
         "trials": [trial.to_dict() for trial in spec.trials],
         RESOLVED_SETTINGS: {trial.trial_key: resolved_settings(trial) for trial in spec.trials},
+        CLASS_DEFAULTS: {
+            name: class_defaults(name) for name in sorted({trial.algorithm_name for trial in spec.trials})
+        },
     }
     write_text(join(experiment_dir, SPEC_FILE), json.dumps(document, indent=1))
 

@@ -56,9 +56,19 @@ def resolved_settings(trial: Trial) -> dict[str, Any]:
     """The settings the trial trains with that differ from its config class's defaults, as JSON stores them.
 
     The plan stores a preset by name; these are its values, so that a resume or a carried-over run can tell
-    a preset changed since (a changed class default is in neither side, and is not told apart).
+    a preset changed since; with the stored :func:`class_defaults`, a changed class default too.
     """
     config_class, _ = ALGORITHMS[trial.algorithm_name]
     configured, default = _trained_config(trial).to_dict(), config_class().to_dict()
     changed = {key: value for key, value in configured.items() if key not in ENV_SETTINGS and value != default.get(key)}
     return json.loads(json.dumps(changed, default=repr))
+
+
+def class_defaults(algorithm_name: str) -> dict[str, Any]:
+    """The defaults of the algorithm's config class that :func:`resolved_settings` are measured from, as JSON
+    stores them, less the ones whose text names a memory address (a function's), which differs by process."""
+    config_class, _ = ALGORITHMS[algorithm_name]
+    stored = json.loads(json.dumps(config_class().to_dict(), default=repr))
+    return {
+        key: value for key, value in stored.items() if key not in ENV_SETTINGS and " at 0x" not in json.dumps(value)
+    }

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import json
 import pickle
+import re
 from pathlib import Path
 
 import pytest
 from ray.tune.search.variant_generator import generate_variants
 from tiny_experiment import collected_search, search_plan, tiny_experiment
 
+from soc_rllib import OCConfig
 from soc_rllib.algorithms import presets
 from soc_rllib.experiments import SpecError, load_spec, run_experiment
 from soc_rllib.experiments import result_keys as keys
@@ -111,7 +113,9 @@ def test_a_carried_trial_whose_preset_changed_is_refused_one_that_runs_again_is_
 
     changed = {"minigrid-empty": {"td_lambda": presets.Tuned(0.5, "a test's")}}
     monkeypatch.setattr(presets, "DOMAIN_TUNED", changed)
-    with pytest.raises(SpecError, match=r"seed=0: td_lambda default -> 0\.5 \(its preset or the code changed\)"):
+    # The value it ran with is the config class's default, which the stored plan holds since class_defaults.
+    ran_with = re.escape(repr(OCConfig().td_lambda))
+    with pytest.raises(SpecError, match=rf"seed=0: td_lambda {ran_with} -> 0\.5 \(its preset or the code changed\)"):
         carry_over(load_spec(spec_path), earlier)
 
 

@@ -19,6 +19,7 @@ from ray.rllib.core.learner.learner import ENTROPY_KEY, POLICY_LOSS_KEY, VF_LOSS
 from tensorboardX.proto import event_pb2
 from tiny_experiment import tiny_experiment
 
+from soc_rllib import OCConfig
 from soc_rllib.algorithms import presets
 from soc_rllib.algorithms.soc.columns import (
     INTER_Q_LOSS,
@@ -31,7 +32,7 @@ from soc_rllib.experiments import SpecError, build_report, load_spec, run_experi
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.metrics import auc_normalised
 from soc_rllib.experiments.report import TRIALS_FILE, load_experiment
-from soc_rllib.experiments.runner import TUNER_STATE_FILE, write_spec
+from soc_rllib.experiments.runner import TUNER_STATE_FILE, _check_unchanged, write_spec
 from soc_rllib.experiments.trial_config import build_algorithm_config
 
 BUDGET = 2000
@@ -186,8 +187,33 @@ def test_resume_refuses_a_changed_preset(tmp_path, monkeypatch):
     write_spec(load_spec(spec_path), str(experiment_dir))
     (experiment_dir / TUNER_STATE_FILE).write_bytes(b"")
     monkeypatch.setattr(presets, "DOMAIN_TUNED", {"minigrid-empty": {"tau": presets.Tuned(0.1, "a test's")}})
-    with pytest.raises(SpecError, match=r"first difference: OC \| .* seed=0: tau default -> 0\.1"):
+    started_with = re.escape(repr(OCConfig().tau))
+    with pytest.raises(SpecError, match=rf"first difference: OC \| .* seed=0: tau {started_with} -> 0\.1"):
         run_experiment(spec_path, storage=tmp_path / "results", resume=True)
+
+
+def test_resume_refuses_a_changed_class_default_that_an_older_plan_cannot_tell(tmp_path, monkeypatch):
+    spec_path = tmp_path / "tiny.yaml"
+    spec_path.write_text(TINY)
+    experiment_dir = tmp_path / "results" / "tiny"
+    experiment_dir.mkdir(parents=True)
+    write_spec(load_spec(spec_path), str(experiment_dir))
+    (experiment_dir / TUNER_STATE_FILE).write_bytes(b"")
+    started_with = OCConfig().tau
+    built = OCConfig.__init__
+
+    def another_default(self, *args, **kwargs):
+        built(self, *args, **kwargs)
+        self.tau = 0.25
+
+    monkeypatch.setattr(OCConfig, "__init__", another_default)
+    shown = re.escape(f"tau {started_with!r} -> 0.25")
+    with pytest.raises(SpecError, match=rf"first difference: OC \| .* seed=0: {shown} \(its preset or the code"):
+        run_experiment(spec_path, storage=tmp_path / "results", resume=True)
+    stored = json.loads((experiment_dir / "experiment_spec.json").read_text())
+    del stored["class_defaults"]  # a plan stored before them: the changed default goes unseen, as it did then
+    (experiment_dir / "experiment_spec.json").write_text(json.dumps(stored))
+    _check_unchanged(load_spec(spec_path), str(experiment_dir))
 
 
 def test_resume_needs_an_experiment(tmp_path):

@@ -5,8 +5,9 @@
 * ``EXP/experiment_spec.json``: ``{"name", "budget_env_steps", "auc_versus",
   "trials": [TRIAL, ...]}`` listing every planned trial (``trial_key``,
   ``algorithm`` and ``environment`` labels, ``env``, ``env_config``, ``seed``,
-  ``hyperparameters``) and ``"resolved_settings"``: per trial key, the settings its
-  preset and overrides give it (``trial_config.resolved_settings``);
+  ``hyperparameters``), ``"resolved_settings"``: per trial key, the settings its
+  preset and overrides give it (``trial_config.resolved_settings``), and
+  ``"class_defaults"``: per algorithm, the config class's defaults they differ from;
 * one Tune trial directory per run anywhere below ``EXP`` with ``params.json``
   (the trial's Tune config: its grid axes ``algorithm``, ``environment``, the
   grid keys and ``seed`` name its TRIAL, see ``spec.trial_key_of``; sampled
