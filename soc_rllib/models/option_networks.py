@@ -42,6 +42,7 @@ class OptionPolicy(nn.Module):
         comm_key_size: int,
         sharing: tuple[str, ...] = (),
         mechanism_selection: str = "top_k",
+        mechanism_inputs: str = "whole",
     ) -> None:
         super().__init__()
         self.num_options = num_options
@@ -61,6 +62,7 @@ class OptionPolicy(nn.Module):
                 sep_v="SepV" in sharing,
                 sep_comm="SepComm" in sharing,
                 selection=mechanism_selection,
+                mechanism_inputs=mechanism_inputs,
                 comm_num_heads=comm_num_heads,
                 comm_key_size=comm_key_size,
             )

@@ -29,6 +29,13 @@ is sometimes active and its logit moves by how much it helps beside the others d
 Ablations of thesis Fig. 5-9: ``joint_p`` (one ``W^P`` row shared by all options),
 ``sep_v`` (a ``W^V`` per option), ``sep_comm`` (communication weights per option).
 
+``mechanism_inputs="split"`` (not in the thesis) gives mechanism k only its own slice of
+``W^V x`` (the V features cut into K near-equal parts) instead of the whole of it. With the
+thesis's whole input an option's mask decides which recurrent cells update, not what the
+option sees: every active mechanism, and beta through the factored state, reads all of
+``W^V x`` (``benchmarks/results/state_abstraction.md`` section 3). Split, an option and its
+beta see only the slices of the mechanisms it reads, so its top-k removes information.
+
 This module is plain PyTorch; it knows nothing of RLlib.
 
 Layout: the public API uses batch-major tensors ``[B, K, ...]``. The recurrent loop
@@ -58,7 +65,7 @@ from soc_rllib.models.layers import (
 )
 from soc_rllib.models.option_rim_recurrence import OptionRIMRecurrence
 
-__all__ = ["MECHANISM_SELECTIONS", "SELECTORS", "RIMCell", "RIMState"]
+__all__ = ["MECHANISM_INPUTS", "MECHANISM_SELECTIONS", "SELECTORS", "RIMCell", "RIMState"]
 
 RIMState = LSTMState
 """``(h, c)``, each ``[B, K, H]``: hidden and cell state of every mechanism."""
@@ -66,6 +73,8 @@ RIMState = LSTMState
 SELECTORS = ("option", "standard")
 MECHANISM_SELECTIONS = ("top_k", "sampled")
 """How the option selector picks its active mechanisms: the top-k of ``W^P[omega]`` (thesis eq. 3.21), or k drawn."""
+MECHANISM_INPUTS = ("whole", "split")
+"""What an active mechanism of the option selector reads: all of ``W^V x`` (thesis eq. 3.21), or its own slice."""
 
 
 class RIMCell(nn.Module):
@@ -90,6 +99,8 @@ class RIMCell(nn.Module):
         sep_comm: SepComm ablation: communication weights per option, chosen per sample.
         selection: the option selector's active set: ``"top_k"`` (thesis eq. 3.21) or
             ``"sampled"`` (drawn at every step, see the module's docstring).
+        mechanism_inputs: what an active mechanism of the option selector reads: ``"whole"``
+            ``W^V x`` (thesis eq. 3.21) or its ``"split"`` slice of it (see the module's docstring).
 
     ``forward`` returns ``(output [B, K*H], (h, c), info)``; ``info`` holds
     ``"active"`` ``[B, K]`` bool, ``"scores"`` ``[B, K]`` (option selector:
@@ -114,6 +125,7 @@ class RIMCell(nn.Module):
         sep_v: bool = False,
         sep_comm: bool = False,
         selection: str = "top_k",
+        mechanism_inputs: str = "whole",
     ) -> None:
         super().__init__()
         input_size = check_positive("input_size", input_size)
@@ -126,7 +138,14 @@ class RIMCell(nn.Module):
             raise ValueError(f"selector must be one of {SELECTORS}, got {selector!r}")
         if selection not in MECHANISM_SELECTIONS:
             raise ValueError(f"selection must be one of {MECHANISM_SELECTIONS}, got {selection!r}")
+        if mechanism_inputs not in MECHANISM_INPUTS:
+            raise ValueError(f"mechanism_inputs must be one of {MECHANISM_INPUTS}, got {mechanism_inputs!r}")
         value_size = check_positive("value_size", value_size)
+        if mechanism_inputs == "split" and value_size < num_mechanisms:
+            raise ValueError(
+                f"mechanism_inputs='split' cuts W^V x into one slice per mechanism and needs value_size >= "
+                f"num_mechanisms ({num_mechanisms}), got {value_size}"
+            )
         input_key_size = check_positive("input_key_size", input_key_size)
         comm_num_heads = check_positive("comm_num_heads", comm_num_heads)
         comm_key_size = check_positive("comm_key_size", comm_key_size)
@@ -138,8 +157,12 @@ class RIMCell(nn.Module):
                 raise ValueError("num_options is required by selector='option' (the rows of W^P)")
             num_options = check_positive("num_options", num_options)
         else:
-            if selection != "top_k":
-                raise ValueError(f"selection={selection!r} is the option selector's and needs selector='option'")
+            for name, value, default in (
+                ("selection", selection, "top_k"),
+                ("mechanism_inputs", mechanism_inputs, "whole"),
+            ):
+                if value != default:
+                    raise ValueError(f"{name}={value!r} is the option selector's and needs selector='option'")
             for name, flag in (("joint_p", joint_p), ("sep_v", sep_v), ("sep_comm", sep_comm)):
                 if flag:
                     raise ValueError(
@@ -162,8 +185,13 @@ class RIMCell(nn.Module):
         self.sep_v = sep_v
         self.sep_comm = sep_comm
         self.selection = selection
+        self.mechanism_inputs = mechanism_inputs
 
         k = num_mechanisms
+        if mechanism_inputs == "split":
+            # [K, V]: which features of W^V x each mechanism reads. Not a parameter, not in the state dict.
+            owner = torch.arange(value_size) * k // value_size
+            self.register_buffer("input_slices", owner == torch.arange(k).unsqueeze(-1), persistent=False)
         if selector == "option":
             # W^P: option -> mechanism look-up table (eq. 3.21). A Parameter, so it learns.
             self.option_table = nn.Parameter(torch.randn(1 if joint_p else num_options, k))
@@ -231,7 +259,7 @@ class RIMCell(nn.Module):
             values = self.value_proj.forward_shared(x)  # [*, O, V]
         else:
             values = self.value_proj(x).unsqueeze(-2)  # [*, 1, V]
-        weighted = torch.where(mask.unsqueeze(-1), scores.unsqueeze(-1) * values.unsqueeze(-2), 0.0)
+        weighted = torch.where(self._reads(mask), scores.unsqueeze(-1) * values.unsqueeze(-2), 0.0)
         return weighted.flatten(-2)
 
     def forward(
@@ -365,6 +393,12 @@ class RIMCell(nn.Module):
             w_out, b_out = self.comm_out.weight, self.comm_out.bias.unsqueeze(1)
         return w_qkv * column_scale, b_qkv * column_scale, w_out, b_out
 
+    def _reads(self, mask: torch.Tensor) -> torch.Tensor:
+        """Which features of ``W^V x`` each mechanism reads, ``[*, K, 1]`` (whole) or ``[*, K, V]`` (split),
+        from the active ``mask [*, K]``: an inactive mechanism reads nothing."""
+        reads = mask.unsqueeze(-1)
+        return reads & self.input_slices if self.mechanism_inputs == "split" else reads
+
     def _prepare_option(
         self, x: torch.Tensor, option: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, dict[str, torch.Tensor]]:
@@ -384,7 +418,7 @@ class RIMCell(nn.Module):
             values = torch.gather(all_values, 2, idx).squeeze(2)  # [B, T, V]
         else:
             values = self.value_proj(x)  # [B, T, V]
-        factored = torch.where(mask.unsqueeze(-1), scores.unsqueeze(-1) * values.unsqueeze(-2), 0.0)
+        factored = torch.where(self._reads(mask), scores.unsqueeze(-1) * values.unsqueeze(-2), 0.0)
         # The LSTM input half for every step: [K, B*T, V] -> [T, K, B, 4H].
         gx = self.lstm.input_gates(factored.view(batch * steps, k, self.value_size).transpose(0, 1))
         gx = gx.view(k, batch, steps, -1).permute(2, 0, 1, 3).contiguous()
@@ -482,5 +516,7 @@ class RIMCell(nn.Module):
             parts += [f"num_options={self.num_options}", f"value_size={self.value_size}"]
             if self.selection != "top_k":
                 parts.append(f"selection={self.selection!r}")
+            if self.mechanism_inputs != "whole":
+                parts.append(f"mechanism_inputs={self.mechanism_inputs!r}")
             parts += [f"{n}=True" for n in ("joint_p", "sep_v", "sep_comm") if getattr(self, n)]
         return ", ".join(parts)

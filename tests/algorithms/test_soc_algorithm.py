@@ -86,6 +86,12 @@ def test_validate_rejects_sharing_without_state_abstraction_and_unknown_envs():
         OCConfig().environment(MINIGRID).training(mechanism_selection="sampled").validate()
     with pytest.raises(ValueError, match="mechanism_selection must be one of top_k, sampled, got 'gumbel'"):
         SOCConfig().environment(MINIGRID).training(mechanism_selection="gumbel").validate()
+    with pytest.raises(ValueError, match="mechanism_inputs='split' configures the RIM core"):
+        OCConfig().environment(MINIGRID).training(mechanism_inputs="split").validate()
+    with pytest.raises(ValueError, match="mechanism_inputs must be one of whole, split, got 'halves'"):
+        SOCConfig().environment(MINIGRID).training(mechanism_inputs="halves").validate()
+    with pytest.raises(ValueError, match="value_size=3 features of W\\^V x and needs value_size >= num_mechanisms"):
+        SOCConfig().environment(MINIGRID).training(mechanism_inputs="split", value_size=3).validate()
     with pytest.raises(ValueError, match="unknown environment 'NoSuchEnv-v0'"):
         SOCConfig().environment("NoSuchEnv-v0").validate()
 
@@ -374,6 +380,17 @@ def test_sampled_mechanism_selection_trains_and_acts_with_the_sampled_cell(ray_s
     try:
         result = algo.train()
         assert algo.get_module().policy.core.selection == "sampled"
+        for key in ("inter_q_loss", "policy_loss", "termination_loss"):
+            assert np.isfinite(result["learners"][DEFAULT_MODULE_ID][key]), key
+    finally:
+        algo.stop()
+
+
+def test_split_mechanism_inputs_reach_the_cell_and_train(ray_session):
+    algo = fast_config(mechanism_inputs="split").build_algo()
+    try:
+        result = algo.train()
+        assert algo.get_module().policy.core.mechanism_inputs == "split"
         for key in ("inter_q_loss", "policy_loss", "termination_loss"):
             assert np.isfinite(result["learners"][DEFAULT_MODULE_ID][key]), key
     finally:

@@ -73,6 +73,8 @@ def reference_step(cell: RIMCell, x, h, c, option):
             for k in torch.topk(scores[i], top_k).indices.tolist():
                 active[i, k] = True
                 inputs[i, k] = scores[i, k] * values[i]
+                if cell.mechanism_inputs == "split":  # only mechanism k's slice of W^V x
+                    inputs[i, k] = inputs[i, k] * cell.input_slices[k]
     else:
         null = torch.zeros_like(x)
         keys = torch.stack([cell.input_key(null), cell.input_key(x)], dim=1)  # [B, 2, dk]
@@ -256,8 +258,10 @@ def test_exactly_top_k_mechanisms_are_active(selector, top_k):
         ("option", {"sep_v": True}),
         ("option", {"sep_comm": True}),
         ("option", {"joint_p": True, "sep_v": True, "sep_comm": True}),
+        ("option", {"mechanism_inputs": "split"}),
+        ("option", {"mechanism_inputs": "split", "sep_v": True}),
     ],
-    ids=["standard", "option", "joint_p", "sep_v", "sep_comm", "all_ablations"],
+    ids=["standard", "option", "joint_p", "sep_v", "sep_comm", "all_ablations", "split", "split_sep_v"],
 )
 def test_step_matches_loop_reference_from_the_equations(selector, ablation):
     torch.manual_seed(2)
@@ -388,6 +392,40 @@ def test_wp_wv_and_per_option_parameters_receive_gradient():
     assert torch.count_nonzero(shared.value_proj.weight.grad) > 0
 
 
+def test_split_inputs_cut_wv_x_into_one_contiguous_near_equal_slice_per_mechanism():
+    for value_size, num_mechanisms in ((8, 4), (10, 4), (32, 6), (4, 4)):
+        cell = make_cell(
+            "option", value_size=value_size, num_mechanisms=num_mechanisms, top_k=1, mechanism_inputs="split"
+        )
+        slices = cell.input_slices
+        assert slices.shape == (num_mechanisms, value_size) and slices.dtype == torch.bool
+        assert (slices.sum(0) == 1).all(), "every feature is read by exactly one mechanism"
+        sizes = slices.sum(1)
+        assert sizes.min() >= value_size // num_mechanisms and sizes.max() - sizes.min() <= 1
+        owners = slices.float().argmax(0)
+        assert (owners.diff() >= 0).all(), "slices are contiguous, in mechanism order"
+    assert "input_slices" not in cell.state_dict(), "a checkpoint of either kind loads into the other"
+    assert set(cell.state_dict()) == set(make_cell("option", value_size=4, top_k=1).state_dict())
+
+
+def test_under_split_inputs_wv_learns_only_from_the_slices_of_the_mechanisms_an_option_reads():
+    torch.manual_seed(7)
+    cell = make_cell("option", top_k=2, mechanism_inputs="split")
+    _, mask = cell.mechanism_selection()
+    option = torch.zeros(3, 4, dtype=torch.long)  # option 0 only
+    out, _, info = cell(torch.randn(3, 4, IN), random_state(cell, 3), option)
+    (out.square().sum() + info["factored_state"].square().sum()).backward()
+    feature_grad = cell.value_proj.weight.grad.abs().sum(-1)  # [V]: per output feature of W^V
+    read = cell.input_slices[mask[0]].any(0)
+    assert (feature_grad[read] > 0).all()
+    assert torch.count_nonzero(feature_grad[~read]) == 0, "the slices of mechanisms option 0 does not read"
+
+    whole = make_cell("option", top_k=2)
+    out, _, _ = whole(torch.randn(3, 4, IN), random_state(whole, 3), option)
+    out.square().sum().backward()
+    assert (whole.value_proj.weight.grad.abs().sum(-1) > 0).all(), "whole inputs: every feature is read"
+
+
 def test_ablations_change_parameter_shapes_and_still_work():
     k, hs, v, o = 4, 6, 8, 3
     qkv_width = 2 * (2 * 3 + hs)
@@ -484,7 +522,11 @@ def test_option_unroll_backward_equals_autograd_through_the_steps(heads, key_siz
             torch.testing.assert_close(grad, reference, rtol=1e-10, atol=1e-12)
 
 
-@pytest.mark.parametrize("ablation", [{}, {"joint_p": True}, {"sep_v": True}], ids=["shared", "joint_p", "sep_v"])
+@pytest.mark.parametrize(
+    "ablation",
+    [{}, {"joint_p": True}, {"sep_v": True}, {"mechanism_inputs": "split"}],
+    ids=["shared", "joint_p", "sep_v", "split"],
+)
 def test_factored_state_for_all_options_agrees_with_forward(ablation):
     torch.manual_seed(10)
     cell = make_cell("option", **ablation)
@@ -497,7 +539,12 @@ def test_factored_state_for_all_options_agrees_with_forward(ablation):
         torch.testing.assert_close(all_options[:, o], info["factored_state"])
         blocks = info["factored_state"].view(4, 4, cell.value_size)
         assert torch.count_nonzero(blocks[:, ~mask[o]]) == 0
-        assert (blocks[:, mask[o]].abs().sum(-1) > 0).all()
+        read = blocks[:, mask[o]]  # [B, k, V]
+        if cell.mechanism_inputs == "split":  # an active mechanism's block holds its own slice only
+            slices = cell.input_slices[mask[o]]
+            assert torch.count_nonzero(read[:, ~slices]) == 0 and (read[:, slices] != 0).all()
+        else:
+            assert (read.abs().sum(-1) > 0).all()
     # leading dims: [B, T, in] -> [B, T, O, K*V]
     torch.testing.assert_close(cell.factored_state_all_options(x.view(2, 2, IN)), all_options.view(2, 2, 3, -1))
 
@@ -571,6 +618,9 @@ def test_sampled_factored_state_for_all_options_has_k_blocks_per_sample_and_opti
         ({"selector": "standard", "sep_v": True}, "sep_v"),
         ({"selector": "standard", "joint_p": True}, "joint_p"),
         ({"selector": "standard", "sep_comm": True}, "sep_comm"),
+        ({"selector": "standard", "mechanism_inputs": "split"}, "mechanism_inputs"),
+        ({"mechanism_inputs": "halves"}, "mechanism_inputs"),
+        ({"mechanism_inputs": "split", "value_size": 3}, "value_size"),
     ],
 )
 def test_bad_constructor_arguments_raise_value_error_naming_the_argument(kwargs, name):

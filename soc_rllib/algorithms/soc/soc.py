@@ -82,7 +82,7 @@ from soc_rllib.algorithms.validation import (
     check_positive_ints,
     fail,
 )
-from soc_rllib.models.rim import MECHANISM_SELECTIONS
+from soc_rllib.models.rim import MECHANISM_INPUTS, MECHANISM_SELECTIONS
 
 logger = logging.getLogger(__name__)
 
@@ -96,6 +96,7 @@ MODULE_SETTINGS = (
     "num_mechanisms",
     "top_k",
     "mechanism_selection",
+    "mechanism_inputs",
     "mechanism_hidden_size",
     "value_size",
     "critic_hidden_size",
@@ -163,6 +164,7 @@ class SOCConfig(AlgorithmConfig):
         self.num_mechanisms = 4
         self.top_k = 3
         self.mechanism_selection = "top_k"
+        self.mechanism_inputs = "whole"
         self.mechanism_hidden_size = 6
         self.value_size = 32
         self.critic_hidden_size = 32
@@ -245,6 +247,7 @@ class SOCConfig(AlgorithmConfig):
         num_mechanisms: int = NotProvided,
         top_k: int = NotProvided,
         mechanism_selection: str = NotProvided,
+        mechanism_inputs: str = NotProvided,
         mechanism_hidden_size: int = NotProvided,
         value_size: int = NotProvided,
         critic_hidden_size: int = NotProvided,
@@ -303,6 +306,10 @@ class SOCConfig(AlgorithmConfig):
                 never changed which mechanisms an option reads (state_abstraction.md
                 section 1); sampled, every mechanism is sometimes active and learns,
                 though in a 100k screen W^P moved no further than under top_k (section 2).
+            mechanism_inputs: "whole" (thesis eq. 3.21: every active mechanism reads all of
+                W^V x, so the mask picks which cells update, not what the option sees) or
+                "split" (not in the thesis: mechanism k reads only its k-th slice of W^V x, so an
+                option and its beta see only the slices of the mechanisms it reads).
             mechanism_hidden_size: LSTM size of each mechanism (thesis "hidden size").
             value_size: size of each mechanism's share of the factored state W^V x.
             critic_hidden_size: LSTM size of each of the four critics.
@@ -450,6 +457,14 @@ class SOCConfig(AlgorithmConfig):
         unknown = [mode for mode in self.sharing if mode not in SHARING_MODES]
         if unknown:
             fail(self, f"unknown sharing mode {unknown[0]!r}; allowed: {', '.join(SHARING_MODES)}")
+        if self.mechanism_inputs not in MECHANISM_INPUTS:
+            fail(self, f"mechanism_inputs must be one of {', '.join(MECHANISM_INPUTS)}, got {self.mechanism_inputs!r}")
+        if self.mechanism_inputs == "split" and self.value_size < self.num_mechanisms:
+            fail(
+                self,
+                f"mechanism_inputs='split' gives each of the {self.num_mechanisms} mechanisms a slice of the "
+                f"value_size={self.value_size} features of W^V x and needs value_size >= num_mechanisms",
+            )
         if self.mechanism_selection not in MECHANISM_SELECTIONS:
             fail(
                 self,
@@ -459,6 +474,7 @@ class SOCConfig(AlgorithmConfig):
         rim_settings = {
             "sharing": self.sharing,
             "mechanism_selection": self.mechanism_selection != "top_k",
+            "mechanism_inputs": self.mechanism_inputs != "whole",
             "selection_lr": self.selection_lr is not None,
         }
         for name, is_set in rim_settings.items():

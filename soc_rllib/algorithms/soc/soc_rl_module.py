@@ -123,6 +123,7 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
             comm_key_size=model_setting(cfg, "comm_key_size"),
             sharing=tuple(cfg.get("sharing", ())),
             mechanism_selection=cfg.get("mechanism_selection", "top_k"),
+            mechanism_inputs=cfg.get("mechanism_inputs", "whole"),
         )
         self.termination = TerminationNetwork(
             self.policy.termination_input_size,
