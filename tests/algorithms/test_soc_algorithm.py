@@ -375,22 +375,15 @@ def test_sharing_ablations_train(ray_session, sharing):
         algo.stop()
 
 
-def test_sampled_mechanism_selection_trains_and_acts_with_the_sampled_cell(ray_session):
-    algo = fast_config(mechanism_selection="sampled").build_algo()
+@pytest.mark.parametrize(
+    ("setting", "value", "cell_attribute"),
+    [("mechanism_selection", "sampled", "selection"), ("mechanism_inputs", "split", "mechanism_inputs")],
+)
+def test_a_rim_core_setting_reaches_the_cell_which_trains_and_acts(ray_session, setting, value, cell_attribute):
+    algo = fast_config(**{setting: value}).build_algo()
     try:
         result = algo.train()
-        assert algo.get_module().policy.core.selection == "sampled"
-        for key in ("inter_q_loss", "policy_loss", "termination_loss"):
-            assert np.isfinite(result["learners"][DEFAULT_MODULE_ID][key]), key
-    finally:
-        algo.stop()
-
-
-def test_split_mechanism_inputs_reach_the_cell_and_train(ray_session):
-    algo = fast_config(mechanism_inputs="split").build_algo()
-    try:
-        result = algo.train()
-        assert algo.get_module().policy.core.mechanism_inputs == "split"
+        assert getattr(algo.get_module().policy.core, cell_attribute) == value
         for key in ("inter_q_loss", "policy_loss", "termination_loss"):
             assert np.isfinite(result["learners"][DEFAULT_MODULE_ID][key]), key
     finally:
