@@ -16,6 +16,7 @@ from soc_rllib.envs.registry import (
     make_env,
     register_all,
     register_user_env,
+    token_groups,
 )
 from soc_rllib.envs.sparse_reacher import SparseReacherEnv
 
@@ -38,4 +39,5 @@ __all__ = [
     "make_minigrid",
     "register_all",
     "register_user_env",
+    "token_groups",
 ]

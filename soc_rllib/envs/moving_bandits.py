@@ -204,6 +204,22 @@ class MovingBanditsEnv(gym.Env):
             marker[self._true_goal] = 1.0
         return np.concatenate([self._agent, self._goals.ravel(), marker]).astype(np.float32)
 
+    @staticmethod
+    def token_groups(num_goals: int = 2, variant: str = "redrawn") -> tuple[tuple[int, ...], ...]:
+        """The observation's parts at fixed places, one token each: agent, every goal, then the mark (redrawn:
+        the one-hot vector; authors: the true goal's index) and, for "authors", the noise.
+
+        Unlike ``observation_groups`` it does not read which goal is the true one, so it is the same for every
+        observation: the layout a mechanism's attention can learn to pick parts from.
+        """
+        goals = [(2 + 2 * goal, 3 + 2 * goal) for goal in range(num_goals)]
+        mark_start = 2 + 2 * num_goals
+        if variant == "authors":
+            tail = [(mark_start,), tuple(range(mark_start + 1, mark_start + 1 + AUTHORS_NOISE_FEATURES))]
+        else:
+            tail = [tuple(range(mark_start, mark_start + num_goals))]
+        return ((0, 1), *goals, *tail)
+
     def observation_groups(self, observation: np.ndarray) -> dict[str, np.ndarray]:
         """The feature indices of each part of ``observation``: agent, true goal, other goals, mark, noise.
 

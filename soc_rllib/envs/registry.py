@@ -118,6 +118,15 @@ def check_env_config(name: str, env_config: Mapping[str, Any] | None) -> dict[st
     return config
 
 
+def token_groups(name: str, env_config: Mapping[str, Any] | None = None) -> tuple[tuple[int, ...], ...] | None:
+    """The groups of features that env ``name`` declares as its observation's parts (one token each), or None
+    for an env without them (its vector features become one token each, its image cells one each)."""
+    if name != MOVING_BANDITS:
+        return None
+    config = dict(env_config or {})
+    return MovingBanditsEnv.token_groups(config.get("num_goals", 2), config.get("variant", "redrawn"))
+
+
 def make_env(name: str, env_config: Mapping[str, Any] | None = None, modules: Sequence[str] = ()) -> gym.Env:
     """Build env ``name`` from its ``env_config`` (an RLlib ``EnvContext`` or a dict), ``modules`` imported first."""
     config = check_env_config(name, env_config)

@@ -18,6 +18,7 @@ from torch import nn
 from soc_rllib.models.encoders import make_encoder
 from soc_rllib.models.layers import GroupLinear, GroupLSTMCell
 from soc_rllib.models.rim import RIMCell
+from soc_rllib.models.tokens import make_tokenizer
 
 
 class OptionPolicy(nn.Module):
@@ -43,11 +44,19 @@ class OptionPolicy(nn.Module):
         sharing: tuple[str, ...] = (),
         mechanism_selection: str = "top_k",
         mechanism_inputs: str = "whole",
+        token_size: int | None = None,
+        token_groups: tuple[tuple[int, ...], ...] | None = None,
     ) -> None:
         super().__init__()
         self.num_options = num_options
         self.state_abstraction = state_abstraction
-        self.encoder = make_encoder(observation_space, encoder_hidden_size, members=1)
+        tokens = state_abstraction and mechanism_inputs == "tokens"
+        self.reads_tokens = tokens
+        if tokens:
+            # The mechanisms attend to the observation's parts themselves: no encoder mixes them first.
+            self.encoder = make_tokenizer(observation_space, token_size, token_groups)
+        else:
+            self.encoder = make_encoder(observation_space, encoder_hidden_size, members=1)
         features = self.encoder.output_size
         if state_abstraction:
             self.core = RIMCell(
@@ -63,6 +72,7 @@ class OptionPolicy(nn.Module):
                 sep_comm="SepComm" in sharing,
                 selection=mechanism_selection,
                 mechanism_inputs=mechanism_inputs,
+                num_tokens=self.encoder.num_tokens if tokens else None,
                 comm_num_heads=comm_num_heads,
                 comm_key_size=comm_key_size,
             )
@@ -87,8 +97,9 @@ class OptionPolicy(nn.Module):
         return {"h": h[0], "c": c[0]}
 
     def encode(self, obs: torch.Tensor) -> torch.Tensor:
-        """``[N, *obs_shape]`` -> ``[N, F]``."""
-        return self.encoder(obs)[:, 0]
+        """``[N, *obs_shape]`` -> ``[N, F]`` (tokens: ``[N, J*D]``, flattened)."""
+        features = self.encoder(obs)
+        return features if self.reads_tokens else features[:, 0]
 
     def termination_input(self, features: torch.Tensor, options: torch.Tensor) -> torch.Tensor:
         """What beta reads for ``options [*]`` (-1: none yet), with no gradient into the policy.

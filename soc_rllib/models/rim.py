@@ -36,6 +36,17 @@ option sees: every active mechanism, and beta through the factored state, reads 
 ``W^V x`` (``benchmarks/results/state_abstraction.md`` section 3). Split, an option and its
 beta see only the slices of the mechanisms it reads, so its top-k removes information.
 
+``mechanism_inputs="tokens"`` (not in the thesis) reads the observation as a set of tokens
+(``soc_rllib.models.tokens``: MiniGrid's cells, an env's groups of features, or single features) and
+gives each mechanism its own attention over them and a null token, as the input attention of Goyal et
+al. (ICLR 2021) does: mechanism k reads ``sum_j a_kj W^V t_j`` with ``a_k = softmax_j(q_k . W^K t_j)``
+over the J tokens and the null token (``t = 0``: it reads only the biases). Departure: ``q_k`` is a
+parameter of the mechanism, not computed from its hidden state, so that what a mechanism reads depends
+on the observation only, like the option selector's choice: the recurrence keeps its precomputed inputs
+and beta gets every option's factored state from one call. An option then sees only the tokens its
+active mechanisms attend to: the mask removes parts of the observation, not slices of a projection of
+all of it.
+
 This module is plain PyTorch; it knows nothing of RLlib.
 
 Layout: the public API uses batch-major tensors ``[B, K, ...]``. The recurrent loop
@@ -62,6 +73,7 @@ from soc_rllib.models.layers import (
     attention_layout,
     check_positive,
     select_set,
+    uniform_,
 )
 from soc_rllib.models.option_rim_recurrence import OptionRIMRecurrence
 
@@ -73,8 +85,9 @@ RIMState = LSTMState
 SELECTORS = ("option", "standard")
 MECHANISM_SELECTIONS = ("top_k", "sampled")
 """How the option selector picks its active mechanisms: the top-k of ``W^P[omega]`` (thesis eq. 3.21), or k drawn."""
-MECHANISM_INPUTS = ("whole", "split")
-"""What an active mechanism of the option selector reads: all of ``W^V x`` (thesis eq. 3.21), or its own slice."""
+MECHANISM_INPUTS = ("whole", "split", "tokens")
+"""What an active mechanism of the option selector reads: all of ``W^V x`` (thesis eq. 3.21), its own slice of it,
+or its own attention over the observation's tokens."""
 
 
 class RIMCell(nn.Module):
@@ -100,13 +113,19 @@ class RIMCell(nn.Module):
         selection: the option selector's active set: ``"top_k"`` (thesis eq. 3.21) or
             ``"sampled"`` (drawn at every step, see the module's docstring).
         mechanism_inputs: what an active mechanism of the option selector reads: ``"whole"``
-            ``W^V x`` (thesis eq. 3.21) or its ``"split"`` slice of it (see the module's docstring).
+            ``W^V x`` (thesis eq. 3.21), its ``"split"`` slice of it, or its attention over ``"tokens"``
+            (see the module's docstring).
+        num_tokens: under ``mechanism_inputs="tokens"``, the J tokens that ``x`` holds, flattened
+            (``input_size = J * token size``).
 
     ``forward`` returns ``(output [B, K*H], (h, c), info)``; ``info`` holds
     ``"active"`` ``[B, K]`` bool, ``"scores"`` ``[B, K]`` (option selector:
     ``softmax(W^P[omega])``; standard selector: attention weight on the real input) and,
     for the option selector, ``"factored_state"`` ``[B, K*value_size]``.
     """
+
+    # Key size of the tokens' attention: a query per mechanism over a few dozen tokens needs no more.
+    TOKEN_KEY_SIZE = 16
 
     def __init__(
         self,
@@ -126,6 +145,7 @@ class RIMCell(nn.Module):
         sep_comm: bool = False,
         selection: str = "top_k",
         mechanism_inputs: str = "whole",
+        num_tokens: int | None = None,
     ) -> None:
         super().__init__()
         input_size = check_positive("input_size", input_size)
@@ -147,6 +167,19 @@ class RIMCell(nn.Module):
                 f"num_mechanisms ({num_mechanisms}), got {value_size}"
             )
         input_key_size = check_positive("input_key_size", input_key_size)
+        if mechanism_inputs == "tokens":
+            if num_tokens is None:
+                raise ValueError("mechanism_inputs='tokens' needs num_tokens, the tokens that x holds flattened")
+            num_tokens = check_positive("num_tokens", num_tokens)
+            if input_size % num_tokens:
+                raise ValueError(f"input_size {input_size} is not num_tokens ({num_tokens}) tokens of equal size")
+            if sep_v:
+                raise ValueError(
+                    "sep_v=True gives each option a W^V of the whole input; mechanism_inputs='tokens' "
+                    "gives each mechanism its own read, and the two are not combined"
+                )
+        elif num_tokens is not None:
+            raise ValueError(f"num_tokens is for mechanism_inputs='tokens', got mechanism_inputs={mechanism_inputs!r}")
         comm_num_heads = check_positive("comm_num_heads", comm_num_heads)
         comm_key_size = check_positive("comm_key_size", comm_key_size)
         if comm_value_size is None:
@@ -186,6 +219,7 @@ class RIMCell(nn.Module):
         self.sep_comm = sep_comm
         self.selection = selection
         self.mechanism_inputs = mechanism_inputs
+        self.num_tokens = num_tokens
 
         k = num_mechanisms
         if mechanism_inputs == "split":
@@ -197,6 +231,12 @@ class RIMCell(nn.Module):
             self.option_table = nn.Parameter(torch.randn(1 if joint_p else num_options, k))
             if sep_v:
                 self.value_proj = GroupLinear(num_options, input_size, value_size)
+            elif mechanism_inputs == "tokens":
+                token_size = input_size // num_tokens
+                self.value_proj = nn.Linear(token_size, value_size)  # W^V of each token
+                self.input_key = nn.Linear(token_size, self.TOKEN_KEY_SIZE)
+                self.mechanism_query = nn.Parameter(torch.empty(k, self.TOKEN_KEY_SIZE))
+                uniform_(self.mechanism_query, self.TOKEN_KEY_SIZE)
             else:
                 self.value_proj = nn.Linear(input_size, value_size)
         else:
@@ -256,11 +296,27 @@ class RIMCell(nn.Module):
         else:
             scores, mask = self.mechanism_selection()  # [O, K]
         if self.sep_v:
-            values = self.value_proj.forward_shared(x)  # [*, O, V]
+            values = self.value_proj.forward_shared(x).unsqueeze(-2)  # [*, O, 1, V]
         else:
-            values = self.value_proj(x).unsqueeze(-2)  # [*, 1, V]
-        weighted = torch.where(self._reads(mask), scores.unsqueeze(-1) * values.unsqueeze(-2), 0.0)
+            values = self._mechanism_values(x).unsqueeze(-3)  # [*, 1, K or 1, V]
+        weighted = torch.where(self._reads(mask), scores.unsqueeze(-1) * values, 0.0)
         return weighted.flatten(-2)
+
+    def token_attention(self, x: torch.Tensor) -> torch.Tensor:
+        """Each mechanism's attention over the tokens of ``x [*, J*D]`` and, last, the null token: ``[*, K, J+1]``.
+
+        Only under ``mechanism_inputs="tokens"``; it depends on the observation alone (the queries are parameters).
+        """
+        if self.mechanism_inputs != "tokens":
+            raise ValueError(
+                f"token_attention needs mechanism_inputs='tokens', this cell has {self.mechanism_inputs!r}"
+            )
+        tokens = x.unflatten(-1, (self.num_tokens, -1))  # [*, J, D]
+        scale = 1.0 / math.sqrt(self.TOKEN_KEY_SIZE)
+        logits = torch.matmul(self.input_key(tokens), self.mechanism_query.t()).transpose(-1, -2)  # [*, K, J]
+        null = (self.mechanism_query @ self.input_key.bias).unsqueeze(-1)  # [K, 1]: the zero token's key is the bias
+        logits = torch.cat([logits, null.expand(*logits.shape[:-1], 1)], dim=-1)
+        return torch.softmax(logits * scale, dim=-1)
 
     def forward(
         self,
@@ -393,6 +449,16 @@ class RIMCell(nn.Module):
             w_out, b_out = self.comm_out.weight, self.comm_out.bias.unsqueeze(1)
         return w_qkv * column_scale, b_qkv * column_scale, w_out, b_out
 
+    def _mechanism_values(self, x: torch.Tensor) -> torch.Tensor:
+        """What each mechanism reads of ``x [*, in]`` before its score weighs it: ``W^V x`` for all, ``[*, 1, V]``
+        (whole; split masks it per mechanism in ``_reads``), or each mechanism's attended tokens ``[*, K, V]``."""
+        if self.mechanism_inputs != "tokens":
+            return self.value_proj(x).unsqueeze(-2)
+        attention = self.token_attention(x)  # [*, K, J+1]
+        values = self.value_proj(x.unflatten(-1, (self.num_tokens, -1)))  # [*, J, V]
+        # The null token is t = 0: its value is W^V's bias.
+        return torch.matmul(attention[..., :-1], values) + attention[..., -1:] * self.value_proj.bias
+
     def _reads(self, mask: torch.Tensor) -> torch.Tensor:
         """Which features of ``W^V x`` each mechanism reads, ``[*, K, 1]`` (whole) or ``[*, K, V]`` (split),
         from the active ``mask [*, K]``: an inactive mechanism reads nothing."""
@@ -415,10 +481,10 @@ class RIMCell(nn.Module):
         if self.sep_v:
             all_values = self.value_proj.forward_shared(x)  # [B, T, O, V]
             idx = option.view(batch, steps, 1, 1).expand(batch, steps, 1, self.value_size)
-            values = torch.gather(all_values, 2, idx).squeeze(2)  # [B, T, V]
+            values = torch.gather(all_values, 2, idx)  # [B, T, 1, V]
         else:
-            values = self.value_proj(x)  # [B, T, V]
-        factored = torch.where(self._reads(mask), scores.unsqueeze(-1) * values.unsqueeze(-2), 0.0)
+            values = self._mechanism_values(x)  # [B, T, K or 1, V]
+        factored = torch.where(self._reads(mask), scores.unsqueeze(-1) * values, 0.0)
         # The LSTM input half for every step: [K, B*T, V] -> [T, K, B, 4H].
         gx = self.lstm.input_gates(factored.view(batch * steps, k, self.value_size).transpose(0, 1))
         gx = gx.view(k, batch, steps, -1).permute(2, 0, 1, 3).contiguous()
@@ -518,5 +584,7 @@ class RIMCell(nn.Module):
                 parts.append(f"selection={self.selection!r}")
             if self.mechanism_inputs != "whole":
                 parts.append(f"mechanism_inputs={self.mechanism_inputs!r}")
+            if self.num_tokens is not None:
+                parts.append(f"num_tokens={self.num_tokens}")
             parts += [f"{n}=True" for n in ("joint_p", "sep_v", "sep_comm") if getattr(self, n)]
         return ", ".join(parts)

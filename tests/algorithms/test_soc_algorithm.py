@@ -59,6 +59,10 @@ from soc_rllib.algorithms.soc.sequence_replay import SequenceEpisodeReplayBuffer
         ({"adam_epsilon": 0.0}, "adam_epsilon must be > 0, got 0.0"),
         ({"reset_interval_env_steps": 0}, r"reset_interval_env_steps must be an integer >= 1 \(env steps, or None"),
         ({"option_diversity": -0.1}, "option_diversity must be >= 0"),
+        ({"mechanism_inputs": "tokens", "token_size": 0}, "token_size must be an integer >= 1, got 0"),
+        ({"token_groups": [[0]]}, "token_groups groups features into tokens and needs mechanism_inputs='tokens'"),
+        ({"mechanism_inputs": "tokens", "sharing": ("SepV",)}, "sharing 'SepV' gives each option a W"),
+        ({"mechanism_inputs": "tokens", "token_groups": [[0]]}, "token_groups group the features of a flat vector"),
     ],
 )
 def test_validate_rejects_impossible_settings(training, message):
@@ -88,7 +92,7 @@ def test_validate_rejects_sharing_without_state_abstraction_and_unknown_envs():
         SOCConfig().environment(MINIGRID).training(mechanism_selection="gumbel").validate()
     with pytest.raises(ValueError, match="mechanism_inputs='split' configures the RIM core"):
         OCConfig().environment(MINIGRID).training(mechanism_inputs="split").validate()
-    with pytest.raises(ValueError, match="mechanism_inputs must be one of whole, split, got 'halves'"):
+    with pytest.raises(ValueError, match="mechanism_inputs must be one of whole, split, tokens, got 'halves'"):
         SOCConfig().environment(MINIGRID).training(mechanism_inputs="halves").validate()
     with pytest.raises(ValueError, match="value_size=3 features of W\\^V x and needs value_size >= num_mechanisms"):
         SOCConfig().environment(MINIGRID).training(mechanism_inputs="split", value_size=3).validate()
@@ -388,6 +392,50 @@ def test_a_rim_core_setting_reaches_the_cell_which_trains_and_acts(ray_session, 
             assert np.isfinite(result["learners"][DEFAULT_MODULE_ID][key]), key
     finally:
         algo.stop()
+
+
+def test_token_groups_are_checked_against_the_envs_features_before_ray():
+    config = SOCConfig().environment("CartPole-v1").training(mechanism_inputs="tokens")
+    with pytest.raises(ValueError, match=r"token_groups\[1\] holds 4, not a feature index of the 4 features"):
+        config.copy().training(token_groups=[[0, 1], [2, 4]]).validate()
+    with pytest.raises(ValueError, match="feature 1 is in two of token_groups"):
+        config.copy().training(token_groups=[[0, 1], [1]]).validate()
+    config.copy().training(token_groups=[[0, 1], [3]]).validate()
+
+
+@pytest.mark.parametrize(
+    ("env", "env_config", "num_tokens"),
+    [(MINIGRID, {}, 49), ("MovingBandits-v0", {"num_goals": 5, "variant": "authors"}, 1 + 5 + 2)],
+    ids=["image_cells", "moving_bandits_parts"],
+)
+def test_token_inputs_train_with_a_remote_env_runner_and_round_trip_a_checkpoint(
+    ray_session, tmp_path, env, env_config, num_tokens
+):
+    config = (
+        fast_config(env=env, mechanism_inputs="tokens", token_size=4)
+        .environment(env, env_config=env_config)
+        .env_runners(num_env_runners=1, num_envs_per_env_runner=2)
+    )
+    algo = config.build_algo()
+    try:
+        result = algo.train()
+        for key in ("inter_q_loss", "policy_loss", "termination_loss"):
+            assert np.isfinite(result["learners"][DEFAULT_MODULE_ID][key]), key
+        module = algo.get_module()
+        assert module.policy.core.num_tokens == num_tokens
+        assert module.policy.encoder.output_size == num_tokens * 4
+        path = algo.save_to_path(tmp_path / "soc_tokens")
+    finally:
+        algo.stop()
+    restored = SOC.from_checkpoint(path)
+    try:
+        restored_module = restored.get_module()
+        assert restored_module.policy.core.num_tokens == num_tokens
+        original, loaded = module.state_dict(), restored_module.state_dict()
+        assert set(original) == set(loaded) and all(torch.equal(original[k], loaded[k]) for k in original)
+        assert np.isfinite(restored.train()["learners"][DEFAULT_MODULE_ID]["policy_loss"])
+    finally:
+        restored.stop()
 
 
 @pytest.mark.parametrize("duration, direction", [(20.0, 1), (1.0, -1)])

@@ -18,6 +18,7 @@ from soc_rllib.models.layers import GroupLinear, GroupLSTMCell, IndexedGroupLine
 from soc_rllib.models.rim import RIMCell
 
 IN = 10
+TOKENS = 5  # under mechanism_inputs="tokens", x holds 5 tokens of 2 features
 
 
 def one_step(cell: RIMCell, x, state=None, option=None):
@@ -36,6 +37,8 @@ def lstm_step(cell: GroupLSTMCell, x, state):
 def make_cell(selector: str = "option", **kwargs) -> RIMCell:
     """A small cell (2 comm heads, small keys) so that the tests stay fast."""
     defaults = {"input_size": IN, "value_size": 8, "input_key_size": 5, "comm_num_heads": 2, "comm_key_size": 3}
+    if kwargs.get("mechanism_inputs") == "tokens":
+        defaults["num_tokens"] = TOKENS
     defaults.update(kwargs)
     return RIMCell(selector=selector, **defaults)
 
@@ -52,6 +55,15 @@ def options_for(cell: RIMCell, batch: int, steps: int | None = None) -> torch.Te
     return torch.randint(0, cell.num_options, shape)
 
 
+def reference_token_read(cell: RIMCell, x, k: int) -> torch.Tensor:
+    """Mechanism k's read of one sample's tokens, from Goyal et al.'s input attention with a parameter query."""
+    tokens = [*x.view(cell.num_tokens, -1), torch.zeros_like(x.view(cell.num_tokens, -1)[0])]  # the null token last
+    query = cell.mechanism_query[k]
+    logits = torch.stack([query @ cell.input_key(t) for t in tokens]) / math.sqrt(cell.TOKEN_KEY_SIZE)
+    attention = torch.softmax(logits, dim=0)
+    return sum(a * cell.value_proj(t) for a, t in zip(attention, tokens, strict=True))
+
+
 def reference_step(cell: RIMCell, x, h, c, option):
     """One RIM step from the equations, with explicit loops (no batching tricks).
 
@@ -65,13 +77,17 @@ def reference_step(cell: RIMCell, x, h, c, option):
         if cell.sep_v:
             w, b = cell.value_proj.weight, cell.value_proj.bias
             values = torch.stack([x[i] @ w[option[i]] + b[option[i]] for i in range(batch)])
-        else:
+        elif cell.mechanism_inputs != "tokens":
             values = cell.value_proj(x)
         active = torch.zeros(batch, k_mech, dtype=torch.bool)
         inputs = torch.zeros(batch, k_mech, cell.value_size, dtype=x.dtype)
         for i in range(batch):
             for k in torch.topk(scores[i], top_k).indices.tolist():
                 active[i, k] = True
+                if cell.mechanism_inputs == "tokens":  # mechanism k's attention over the tokens and the null token
+                    read = reference_token_read(cell, x[i], k)
+                    inputs[i, k] = scores[i, k] * read
+                    continue
                 inputs[i, k] = scores[i, k] * values[i]
                 if cell.mechanism_inputs == "split":  # only mechanism k's slice of W^V x
                     inputs[i, k] = inputs[i, k] * cell.input_slices[k]
@@ -260,8 +276,13 @@ def test_exactly_top_k_mechanisms_are_active(selector, top_k):
         ("option", {"joint_p": True, "sep_v": True, "sep_comm": True}),
         ("option", {"mechanism_inputs": "split"}),
         ("option", {"mechanism_inputs": "split", "sep_v": True}),
+        ("option", {"mechanism_inputs": "tokens"}),
+        ("option", {"mechanism_inputs": "tokens", "joint_p": True, "sep_comm": True}),
     ],
-    ids=["standard", "option", "joint_p", "sep_v", "sep_comm", "all_ablations", "split", "split_sep_v"],
+    ids=[
+        "standard", "option", "joint_p", "sep_v", "sep_comm", "all_ablations", "split", "split_sep_v", "tokens",
+        "tokens_joint_p_sep_comm",
+    ],  # fmt: skip
 )
 def test_step_matches_loop_reference_from_the_equations(selector, ablation):
     torch.manual_seed(2)
@@ -524,8 +545,8 @@ def test_option_unroll_backward_equals_autograd_through_the_steps(heads, key_siz
 
 @pytest.mark.parametrize(
     "ablation",
-    [{}, {"joint_p": True}, {"sep_v": True}, {"mechanism_inputs": "split"}],
-    ids=["shared", "joint_p", "sep_v", "split"],
+    [{}, {"joint_p": True}, {"sep_v": True}, {"mechanism_inputs": "split"}, {"mechanism_inputs": "tokens"}],
+    ids=["shared", "joint_p", "sep_v", "split", "tokens"],
 )
 def test_factored_state_for_all_options_agrees_with_forward(ablation):
     torch.manual_seed(10)
@@ -621,6 +642,11 @@ def test_sampled_factored_state_for_all_options_has_k_blocks_per_sample_and_opti
         ({"selector": "standard", "mechanism_inputs": "split"}, "mechanism_inputs"),
         ({"mechanism_inputs": "halves"}, "mechanism_inputs"),
         ({"mechanism_inputs": "split", "value_size": 3}, "value_size"),
+        ({"mechanism_inputs": "tokens"}, "num_tokens"),
+        ({"mechanism_inputs": "tokens", "num_tokens": 3}, "num_tokens"),
+        ({"mechanism_inputs": "tokens", "num_tokens": 5, "sep_v": True}, "sep_v"),
+        ({"selector": "standard", "mechanism_inputs": "tokens", "num_tokens": 5}, "mechanism_inputs"),
+        ({"num_tokens": 5}, "num_tokens"),
     ],
 )
 def test_bad_constructor_arguments_raise_value_error_naming_the_argument(kwargs, name):
@@ -653,3 +679,74 @@ def test_the_rim_modules_import_only_torch_and_each_other():
             elif isinstance(node, ast.ImportFrom):
                 imported.add(node.module or "")
         assert imported <= {"__future__", "math", "numbers", "torch"} | ours, (name, imported)
+
+
+def _tokens_cell_with_hand_set_attention(scale: float = 300.0) -> RIMCell:
+    """Tokens of two features; keys read them as they are. Mechanisms 0 and 1 query feature 0, 2 and 3 feature 1,
+    ``scale`` apart: on indicator tokens every softmax weight but the attended token's is exactly 0 in float32.
+    Option 0 reads mechanisms 0 and 1, option 1 mechanisms 2 and 3."""
+    torch.manual_seed(11)
+    cell = make_cell("option", top_k=2, mechanism_inputs="tokens")
+    with torch.no_grad():
+        cell.input_key.weight.zero_()
+        cell.input_key.bias.zero_()
+        cell.input_key.weight[0, 0] = cell.input_key.weight[1, 1] = 1.0
+        cell.mechanism_query.zero_()
+        root = math.sqrt(cell.TOKEN_KEY_SIZE)
+        cell.mechanism_query[:2, 0] = cell.mechanism_query[2:, 1] = scale * root
+        cell.option_table.copy_(torch.tensor([[3.0, 2.0, -1.0, -2.0], [-2.0, -1.0, 2.0, 3.0], [0.0, 1.0, 2.0, 3.0]]))
+    return cell
+
+
+@pytest.mark.parametrize(("option", "attended"), [(0, 1), (1, 3)])
+def test_an_option_whose_mechanisms_attend_to_one_token_gets_no_gradient_from_any_other(option, attended):
+    cell = _tokens_cell_with_hand_set_attention()
+    tokens = torch.zeros(2, 3, TOKENS, 2)
+    tokens[..., 1, 0] = 1.0  # token 1: what mechanisms 0 and 1 look for
+    tokens[..., 3, 1] = 1.0  # token 3: what mechanisms 2 and 3 look for
+    x = tokens.flatten(-2).requires_grad_()
+    attention = cell.token_attention(x)  # [B, T, K, J+1]
+    torch.testing.assert_close(attention.sum(-1), torch.ones(2, 3, 4))
+    assert (attention[..., :2, 1] == 1).all() and (attention[..., 2:, 3] == 1).all()
+
+    out, _, info = cell(x, random_state(cell, 2), torch.full((2, 3), option))
+    (out.square().sum() + info["factored_state"].square().sum()).backward()
+    per_token = x.grad.view(2, 3, TOKENS, 2).abs().sum(dim=(0, 1, 3))  # [J]
+    assert per_token[attended] > 0
+    others = [j for j in range(TOKENS) if j != attended]
+    assert torch.count_nonzero(per_token[others]) == 0, "tokens the option's mechanisms do not attend to"
+    blocks = info["factored_state"].view(2, 3, 4, cell.value_size)
+    assert torch.count_nonzero(blocks[..., ~cell.mechanism_selection()[1][option], :]) == 0
+
+
+def test_the_null_token_reads_nothing_of_the_observation():
+    cell = _tokens_cell_with_hand_set_attention()
+    with torch.no_grad():  # every token's key now lies below the null token's (its key is the bias alone)
+        cell.input_key.weight.neg_()
+        cell.input_key.bias[:2] = 1.0
+    x = torch.zeros(4, 1, TOKENS, 2)
+    x[..., 0] = x[..., 1] = 1.0
+    x = x.flatten(-2).requires_grad_()
+    attention = cell.token_attention(x)
+    assert (attention[..., -1] == 1).all(), "all attention on the null token"
+    out, _, info = cell(x, None, torch.zeros(4, 1, dtype=torch.long))
+    (out.square().sum() + info["factored_state"].square().sum()).backward()
+    assert torch.count_nonzero(x.grad) == 0
+    scores, mask = cell.mechanism_selection()
+    expected = torch.where(mask[0, :, None], scores[0, :, None] * cell.value_proj.bias, 0.0).flatten()
+    torch.testing.assert_close(info["factored_state"][:, 0], expected.expand(4, -1))  # what the null's value is
+    assert cell.value_proj.bias.grad.abs().sum() > 0
+
+
+def test_token_cells_state_dict_adds_the_queries_and_keys_and_reads_tokens_of_one_size():
+    cell = make_cell("option", mechanism_inputs="tokens")
+    state = cell.state_dict()
+    assert state["mechanism_query"].shape == (4, RIMCell.TOKEN_KEY_SIZE)
+    assert state["input_key.weight"].shape == (RIMCell.TOKEN_KEY_SIZE, IN // TOKENS)
+    assert state["value_proj.weight"].shape == (cell.value_size, IN // TOKENS)
+    again = make_cell("option", mechanism_inputs="tokens")
+    again.load_state_dict(state)
+    x, option = torch.randn(3, 2, IN), torch.randint(0, 3, (3, 2))
+    torch.testing.assert_close(again(x, None, option)[0], cell(x, None, option)[0], rtol=0, atol=0)
+    with pytest.raises(ValueError, match="token_attention"):
+        make_cell("option").token_attention(torch.randn(2, IN))

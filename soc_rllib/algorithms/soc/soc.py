@@ -22,6 +22,7 @@ import time
 from functools import partial
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import ray
 from ray.rllib.algorithms.algorithm import Algorithm
@@ -82,7 +83,9 @@ from soc_rllib.algorithms.validation import (
     check_positive_ints,
     fail,
 )
+from soc_rllib.envs import make_env, token_groups
 from soc_rllib.models.rim import MECHANISM_INPUTS, MECHANISM_SELECTIONS
+from soc_rllib.models.tokens import check_token_groups
 
 logger = logging.getLogger(__name__)
 
@@ -165,6 +168,8 @@ class SOCConfig(AlgorithmConfig):
         self.top_k = 3
         self.mechanism_selection = "top_k"
         self.mechanism_inputs = "whole"
+        self.token_size = 16
+        self.token_groups = None
         self.mechanism_hidden_size = 6
         self.value_size = 32
         self.critic_hidden_size = 32
@@ -248,6 +253,8 @@ class SOCConfig(AlgorithmConfig):
         top_k: int = NotProvided,
         mechanism_selection: str = NotProvided,
         mechanism_inputs: str = NotProvided,
+        token_size: int = NotProvided,
+        token_groups: list[list[int]] | None = NotProvided,
         mechanism_hidden_size: int = NotProvided,
         value_size: int = NotProvided,
         critic_hidden_size: int = NotProvided,
@@ -309,7 +316,16 @@ class SOCConfig(AlgorithmConfig):
             mechanism_inputs: "whole" (thesis eq. 3.21: every active mechanism reads all of
                 W^V x, so the mask picks which cells update, not what the option sees) or
                 "split" (not in the thesis: mechanism k reads only its k-th slice of W^V x, so an
-                option and its beta see only the slices of the mechanisms it reads).
+                option and its beta see only the slices of the mechanisms it reads) or "tokens" (not
+                in the thesis: the observation as a set of tokens, MiniGrid's cells or groups of a
+                vector's features, and each mechanism its own attention over them and a null token,
+                as in Goyal et al.'s input attention; an option sees only what its active mechanisms
+                attend to).
+            token_size: under "tokens", the features of each token.
+            token_groups: under "tokens" with a vector observation, which features make up each
+                token (a list of lists of feature indices, each feature in one group at most);
+                None takes the env's own parts where it declares them (Moving Bandits: agent, each
+                goal, mark, noise) and one token per feature elsewhere.
             mechanism_hidden_size: LSTM size of each mechanism (thesis "hidden size").
             value_size: size of each mechanism's share of the factored state W^V x.
             critic_hidden_size: LSTM size of each of the four critics.
@@ -465,6 +481,7 @@ class SOCConfig(AlgorithmConfig):
                 f"mechanism_inputs='split' gives each of the {self.num_mechanisms} mechanisms a slice of the "
                 f"value_size={self.value_size} features of W^V x and needs value_size >= num_mechanisms",
             )
+        self._validate_tokens()
         if self.mechanism_selection not in MECHANISM_SELECTIONS:
             fail(
                 self,
@@ -552,6 +569,51 @@ class SOCConfig(AlgorithmConfig):
             )
         check_env(self)
 
+    def _validate_tokens(self) -> None:
+        check_positive_ints(self, "token_size")
+        if self.token_groups is not None and self.mechanism_inputs != "tokens":
+            fail(
+                self,
+                f"token_groups groups features into tokens and needs mechanism_inputs='tokens', got "
+                f"{self.mechanism_inputs!r}",
+            )
+        if self.mechanism_inputs != "tokens":
+            return
+        if "SepV" in self.sharing:
+            fail(
+                self,
+                "sharing 'SepV' gives each option a W^V of the whole input and does not combine with "
+                "mechanism_inputs='tokens', where each mechanism reads its own tokens",
+            )
+        if self.token_groups is not None:
+            space = self._observation_space_of_env()
+            if space is not None and not (isinstance(space, gym.spaces.Box) and len(space.shape) == 1):
+                fail(self, f"token_groups group the features of a flat vector observation; {self.env}'s is {space}")
+            # Without a space (an env class or creator) the indices are checked where the module is built.
+            num_features = np.iinfo(np.int64).max if space is None else int(space.shape[0])
+            try:
+                check_token_groups(self.token_groups, num_features)
+            except ValueError as error:
+                fail(self, str(error))
+
+    def _observation_space_of_env(self) -> gym.Space | None:
+        """The observation space: the one set, a named env's (built once to read it), or None for an env class."""
+        if self.observation_space is not None or not isinstance(self.env, str):
+            return self.observation_space
+        env = make_env(self.env, self.env_config)
+        try:
+            return env.observation_space
+        finally:
+            env.close()
+
+    def model_token_groups(self) -> tuple[tuple[int, ...], ...] | None:
+        """The token groups the module builds: ``token_groups``, or the env's own parts (None: one per feature)."""
+        if self.mechanism_inputs != "tokens":
+            return None
+        if self.token_groups is not None:
+            return tuple(tuple(int(i) for i in group) for group in self.token_groups)
+        return token_groups(self.env, self.env_config) if isinstance(self.env, str) else None
+
     @property
     @override(AlgorithmConfig)
     def _model_config_auto_includes(self) -> dict[str, Any]:
@@ -560,6 +622,8 @@ class SOCConfig(AlgorithmConfig):
             **{name: getattr(self, name) for name in MODULE_SETTINGS},
             **shared_model_config(self),
             "sharing": tuple(self.sharing),
+            "token_size": self.token_size,
+            "token_groups": self.model_token_groups(),
         }
 
     @override(AlgorithmConfig)

@@ -124,6 +124,9 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
             sharing=tuple(cfg.get("sharing", ())),
             mechanism_selection=cfg.get("mechanism_selection", "top_k"),
             mechanism_inputs=cfg.get("mechanism_inputs", "whole"),
+            # Only "tokens" reads these, and checkpoints from before it lack them.
+            token_size=cfg.get("token_size"),
+            token_groups=cfg.get("token_groups"),
         )
         self.termination = TerminationNetwork(
             self.policy.termination_input_size,
