@@ -280,9 +280,17 @@ def test_exactly_top_k_mechanisms_are_active(selector, top_k):
         ("option", {"mechanism_inputs": "tokens", "joint_p": True, "sep_comm": True}),
     ],
     ids=[
-        "standard", "option", "joint_p", "sep_v", "sep_comm", "all_ablations", "split", "split_sep_v", "tokens",
+        "standard",
+        "option",
+        "joint_p",
+        "sep_v",
+        "sep_comm",
+        "all_ablations",
+        "split",
+        "split_sep_v",
+        "tokens",
         "tokens_joint_p_sep_comm",
-    ],  # fmt: skip
+    ],
 )
 def test_step_matches_loop_reference_from_the_equations(selector, ablation):
     torch.manual_seed(2)
