@@ -1,8 +1,10 @@
 """The thesis environments, registered by name for gymnasium, RLlib and Tune."""
 
+from soc_rllib.envs.four_rooms import FourRoomsEnv
 from soc_rllib.envs.minigrid import make_minigrid
 from soc_rllib.envs.moving_bandits import MovingBanditsEnv
 from soc_rllib.envs.registry import (
+    FOUR_ROOMS,
     MOVING_BANDITS,
     SPARSE_REACHER,
     THESIS_MINIGRID,
@@ -23,9 +25,11 @@ from soc_rllib.envs.sparse_reacher import SparseReacherEnv
 register_all()
 
 __all__ = [
+    "FOUR_ROOMS",
     "MOVING_BANDITS",
     "SPARSE_REACHER",
     "THESIS_MINIGRID",
+    "FourRoomsEnv",
     "MovingBanditsEnv",
     "SparseReacherEnv",
     "allowed_config_keys",

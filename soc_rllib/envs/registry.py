@@ -23,12 +23,14 @@ import gymnasium as gym
 import numpy as np
 from ray.tune.registry import register_env
 
+from soc_rllib.envs.four_rooms import FourRoomsEnv
 from soc_rllib.envs.minigrid import PREFIX as MINIGRID_PREFIX
 from soc_rllib.envs.minigrid import make_minigrid, minigrid_ids
 from soc_rllib.envs.moving_bandits import MovingBanditsEnv
 from soc_rllib.envs.sparse_reacher import SparseReacherEnv
 
 MOVING_BANDITS = "MovingBandits-v0"
+FOUR_ROOMS = "FourRooms-v0"
 SPARSE_REACHER = "SparseReacher-v0"
 SPARSE_REACHER_MAX_STEPS = 50
 
@@ -43,17 +45,18 @@ MINIGRID_CONFIG_KEYS = ("max_steps", "render_mode")
 _CONFIG_KEYS = {
     MOVING_BANDITS: ("num_goals", "max_steps", "step_size", "goal_radius", "agent_start", "variant"),
     SPARSE_REACHER: ("tolerance", "max_steps", "render_mode"),
+    FOUR_ROOMS: ("goal", "start", "slip_probability", "max_steps"),
 }
 
 
 def env_names() -> list[str]:
     """All names this package registers, thesis domains first."""
     others = [name for name in minigrid_ids() if name not in THESIS_MINIGRID]
-    return [*THESIS_MINIGRID, MOVING_BANDITS, SPARSE_REACHER, *others]
+    return [*THESIS_MINIGRID, MOVING_BANDITS, SPARSE_REACHER, FOUR_ROOMS, *others]
 
 
 def is_ours(name: str) -> bool:
-    """One of this package's names: a thesis domain, Moving Bandits, Sparse Reacher or a MiniGrid id."""
+    """One of this package's names: a thesis domain, Moving Bandits, Sparse Reacher, Four Rooms or a MiniGrid id."""
     return name in _CONFIG_KEYS or (name.startswith(MINIGRID_PREFIX) and name in gym.registry)
 
 
@@ -90,7 +93,8 @@ def check_env_name(name: str, modules: Sequence[str] = ()) -> None:
     if name in gym.registry:
         return
     raise ValueError(
-        f"unknown environment {name!r}; allowed: {', '.join([*THESIS_MINIGRID, MOVING_BANDITS, SPARSE_REACHER])}, "
+        f"unknown environment {name!r}; allowed: "
+        f"{', '.join([*THESIS_MINIGRID, MOVING_BANDITS, SPARSE_REACHER, FOUR_ROOMS])}, "
         f"any other MiniGrid id ({MINIGRID_PREFIX}...; `soc-rllib envs` lists them), any gymnasium id (one that "
         "a module of `modules` registers included) or a MODULE:CLASS entry point"
     )
@@ -164,6 +168,8 @@ def register_user_env(name: str, modules: Sequence[str] = ()) -> None:
 def _register_gymnasium_ids() -> None:
     if MOVING_BANDITS not in gym.registry:
         gym.register(MOVING_BANDITS, entry_point=MovingBanditsEnv)
+    if FOUR_ROOMS not in gym.registry:
+        gym.register(FOUR_ROOMS, entry_point=FourRoomsEnv)
     if SPARSE_REACHER not in gym.registry:
         gym.register(SPARSE_REACHER, entry_point=SparseReacherEnv, max_episode_steps=SPARSE_REACHER_MAX_STEPS)
 
