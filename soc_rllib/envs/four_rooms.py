@@ -63,10 +63,12 @@ def open_cells() -> list[tuple[int, int]]:
     return [(int(r), int(c)) for r, c in zip(*np.nonzero(OPEN), strict=True)]
 
 
-def room_cells(room: str) -> list[tuple[int, int]]:
-    """The open cells of one of ``ROOMS``."""
-    rows, columns = ROOMS[room]
-    return [(r, c) for r, c in open_cells() if rows.start <= r < rows.stop and columns.start <= c < columns.stop]
+def room_of(cell: tuple[int, int]) -> str:
+    """The name of the room of ``ROOMS`` that holds the open ``cell``, or ``"hallway"``."""
+    for name, (rows, columns) in ROOMS.items():
+        if rows.start <= cell[0] < rows.stop and columns.start <= cell[1] < columns.stop:
+            return name
+    return "hallway"
 
 
 class FourRoomsEnv(gym.Env):
@@ -146,14 +148,10 @@ class FourRoomsEnv(gym.Env):
         around = [(cell[0] + int(dr), cell[1] + int(dc)) for dr, dc in MOVES]
         return [other for other in around if OPEN[other]]
 
-    def cell_of(self, observation: np.ndarray) -> tuple[int, int]:
-        """The ``[row, column]`` an observation marks."""
-        return self._cells[int(np.argmax(observation))]
-
     def _observation(self) -> np.ndarray:
         observation = np.zeros(len(self._cells), dtype=np.float32)
         observation[self._index[self._agent]] = 1.0
         return observation
 
     def _info(self) -> dict[str, Any]:
-        return {"cell": self._agent, "goal": self.goal}
+        return {"cell": self._agent, "room": room_of(self._agent), "goal": self.goal}

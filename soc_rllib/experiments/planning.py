@@ -178,6 +178,21 @@ def search_summary(spec: ExperimentSpec) -> str:
     return f"{how}, maximising {search.objective} over {', '.join(search.space)}{scheduler}"
 
 
+def task_change_lines(spec: ExperimentSpec) -> list[str]:
+    """One line per environment whose trials change task, naming each change and its env_config."""
+    lines, seen = [], set()
+    for trial in spec.trials:
+        if not trial.env_schedule or trial.environment in seen:
+            continue
+        seen.add(trial.environment)
+        changes = "; ".join(
+            f"after {change['after_episodes']:,} training episodes, env_config {change['env_config']}"
+            for change in trial.env_schedule
+        )
+        lines.append(f"  changes of task on {trial.environment}: {changes}")
+    return lines
+
+
 def plan(spec: ExperimentSpec, cpus: int | None = None) -> str:
     """The dry-run summary: trials, env-step budget, the grid's labels, trials at once and the estimated time.
 
@@ -209,6 +224,7 @@ def plan(spec: ExperimentSpec, cpus: int | None = None) -> str:
     ]
     if spec.search:
         lines.append(f"  search: {search_summary(spec)}")
+    lines += task_change_lines(spec)
     unpreset = settings_without_preset(spec)
     if unpreset:
         lines += ["  without a preset, the library's defaults (and the file's training settings):", *unpreset]

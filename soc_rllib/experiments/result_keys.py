@@ -88,6 +88,12 @@ EVALUATIONS = "evaluations"
 TRIAL_KEY = "trial_key"
 NODE_ID = "node_id"
 PID = "pid"
+TASK = "task"
+"""Trials with a change of task (an environment's ``schedule``): the task trained on, 0 before the first change."""
+EPISODES = "episodes"
+"""Trials with a change of task: training episodes so far (lifetime), the count its ``after_episodes`` reads."""
+TASK_CHANGED_AT_EPISODES = "task_changed_at_episodes"
+"""Trials with a change of task: the training episodes at which the last change was applied (NaN before any)."""
 WALL_CLOCK_S = TIME_TOTAL_S
 """Tune's seconds since the trial started."""
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 import os
 import shutil
 import tempfile
@@ -51,6 +52,7 @@ from soc_rllib.experiments.report import (
 )
 from soc_rllib.experiments.spec import ExperimentSpec, SpecError, load_spec
 from soc_rllib.experiments.storage import display, exists, is_uri, join, read_text, resolve, safe_label, write_text
+from soc_rllib.experiments.task_schedule import TaskSchedule
 from soc_rllib.experiments.trial_config import build_algorithm_config, class_defaults, resolved_settings
 from soc_rllib.experiments.trials import Trial, trial_key_of, trial_seed
 
@@ -601,7 +603,12 @@ def trial_resources(config: dict[str, Any], trials: dict[str, dict[str, Any]]):
 def train_trial(config: dict[str, Any], trials: dict[str, dict[str, Any]]) -> None:
     """Tune function trainable: train one trial to its budget, one report per evaluation."""
     import ray
-    from ray.rllib.utils.metrics import ENV_RUNNER_RESULTS, EPISODE_RETURN_MEAN, NUM_ENV_STEPS_SAMPLED_LIFETIME
+    from ray.rllib.utils.metrics import (
+        ENV_RUNNER_RESULTS,
+        EPISODE_RETURN_MEAN,
+        NUM_ENV_STEPS_SAMPLED_LIFETIME,
+        NUM_EPISODES_LIFETIME,
+    )
 
     import soc_rllib  # noqa: F401  (registers the env names in this worker)
 
@@ -611,12 +618,15 @@ def train_trial(config: dict[str, Any], trials: dict[str, dict[str, Any]]) -> No
     set_learner_threads(algo_config)  # this process is the trial's: its Learner runs here unless num_learners > 0
     algo = algo_config.build_algo()
     evaluations, curve = 0, []
+    schedule = TaskSchedule(trial.env_schedule)
     checkpoint = tune.get_checkpoint()
     if checkpoint is not None:
         with checkpoint.as_directory() as directory:
             algo.restore_from_path(directory)
             state = json.loads((Path(directory) / RUNNER_STATE_FILE).read_text())
             evaluations, curve = state["evaluations"], state["curve"]
+            schedule = TaskSchedule(trial.env_schedule, state.get("task_changes"))
+            schedule.restore(algo)
     node_id = ray.get_runtime_context().get_node_id()
     env_steps = int(algo.metrics.peek((ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME), default=0))
     try:
@@ -628,6 +638,7 @@ def train_trial(config: dict[str, Any], trials: dict[str, dict[str, Any]]) -> No
                 result = algo.train()
                 since_report.add(result, time.perf_counter() - started)
                 env_steps = int(result[ENV_RUNNER_RESULTS][NUM_ENV_STEPS_SAMPLED_LIFETIME])
+                schedule.advance(algo, result, env_steps)
             started = time.perf_counter()
             evaluation = algo.evaluate()
             evaluations += 1
@@ -644,10 +655,15 @@ def train_trial(config: dict[str, Any], trials: dict[str, dict[str, Any]]) -> No
                 keys.TRIAL_KEY: trial.trial_key,
             }
             metrics = {key: values[key] for key in reported}
+            if schedule.changes:
+                metrics[keys.TASK] = schedule.task
+                metrics[keys.EPISODES] = int(result[ENV_RUNNER_RESULTS].get(NUM_EPISODES_LIFETIME, 0))
+                metrics[keys.TASK_CHANGED_AT_EPISODES] = schedule.applied[-1][0] if schedule.applied else math.nan
             target = run.get("eval_stop_at_return")
             reached = target is not None and values[keys.EVAL_RETURN] >= target  # NaN (no episode) never does
             if evaluations % run["checkpoint_every_evaluations"] == 0 or env_steps >= budget or reached:
-                _report_with_checkpoint(algo, metrics, {"evaluations": evaluations, "curve": curve})
+                runner_state = {"evaluations": evaluations, "curve": curve, "task_changes": schedule.state()}
+                _report_with_checkpoint(algo, metrics, runner_state)
             else:
                 tune.report(metrics)
             if reached:

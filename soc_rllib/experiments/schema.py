@@ -158,14 +158,39 @@ class Algorithm(Section):
     training: Settings = {}
 
 
+def _changed_keys(value: Any) -> dict[str, Any]:
+    value = _mapping(value)
+    if not value:
+        fail("must name at least one env_config key that the change sets")
+    return value
+
+
+class TaskChange(Section):
+    """From the ``after_episodes``-th training episode of a trial on, the env takes ``env_config`` (merged onto the
+    environment entry's own): a change of task, in training and evaluation alike."""
+
+    after_episodes: PositiveInt
+    env_config: Annotated[dict[str, Any], BeforeValidator(_changed_keys)]
+
+
 class Environment(Section):
-    """A report column: an environment, its label, a thesis preset, its env_config and modules to import first."""
+    """A report column: an environment, its label, a thesis preset, its env_config, modules to import first and
+    the changes of task during each trial (``schedule``, in order of ``after_episodes``)."""
 
     name: Label
     label: Label | None = None
     preset: one_of("preset", list(PRESETS)) | None = None
     env_config: Settings = {}
     modules: Annotated[list[Label], BeforeValidator(_list)] = []
+    schedule: Annotated[list[TaskChange], BeforeValidator(_list)] = []
+
+    @field_validator("schedule")
+    @classmethod
+    def _in_order(cls, schedule: list[TaskChange]) -> list[TaskChange]:
+        points = [change.after_episodes for change in schedule]
+        if points != sorted(set(points)):
+            fail(f"after_episodes must rise from one change to the next, got {points}")
+        return schedule
 
 
 class Evaluation(Section):

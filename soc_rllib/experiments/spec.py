@@ -200,11 +200,39 @@ def _environment(source: str, where: str, entry: schema.Environment) -> schema.E
         raise SpecError(f"{source}: {where}.env_config: {entry.name} refuses it: {error}") from error
     try:
         check_spaces(env, entry.name)
+        spaces = (env.observation_space, env.action_space)
     except ValueError as error:
         raise SpecError(f"{source}: {where}: {error}") from error
     finally:
         env.close()
+    for number, change in enumerate(entry.schedule):
+        _check_task_change(source, f"{where}.schedule[{number}].env_config", entry, env_config, change, spaces)
     return entry.model_copy(update={"env_config": env_config})
+
+
+def _check_task_change(source: str, where: str, entry, env_config: dict, change, spaces: tuple) -> None:
+    """The env takes the change's env_config (merged onto the entry's) and keeps its spaces: the networks stay."""
+    try:
+        changed = check_env_config(entry.name, {**env_config, **change.env_config})
+        env = make_env(entry.name, changed, entry.modules)
+    except (ValueError, TypeError) as error:
+        raise SpecError(f"{source}: {where}: {entry.name} refuses it: {error}") from error
+    try:
+        if (env.observation_space, env.action_space) != spaces:
+            raise SpecError(
+                f"{source}: {where}: the change gives {entry.name} other spaces ({env.observation_space}, "
+                f"{env.action_space}); a change of task must keep the networks' spaces"
+            )
+    finally:
+        env.close()
+
+
+def task_schedule(environment: schema.Environment) -> list[dict[str, Any]]:
+    """The environment entry's changes of task as trials keep them, each with its whole env_config."""
+    return [
+        {"after_episodes": change.after_episodes, "env_config": {**environment.env_config, **change.env_config}}
+        for change in environment.schedule
+    ]
 
 
 def _search(source: str, file: schema.ExperimentFile, algorithm_names: list[str]) -> Search | None:
@@ -267,6 +295,7 @@ def _expand(algorithms, algorithm_labels, environments, environment_labels, seed
                 seed=seed,
                 hyperparameters=point,
                 training={**common, **algorithm.training, **point},
+                env_schedule=task_schedule(environment),
             )
         )
     return trials

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 
@@ -22,13 +22,15 @@ class Trial:
     seed: int
     hyperparameters: dict[str, Any]
     training: dict[str, Any]
+    env_schedule: list[dict[str, Any]] = field(default_factory=list)
+    """Changes of task: ``{"after_episodes": n, "env_config": the whole env_config from then on}``, in order."""
 
     def to_dict(self) -> dict[str, Any]:
         return {name: getattr(self, name) for name in self.__dataclass_fields__}
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> Trial:
-        return cls(**{name: values[name] for name in cls.__dataclass_fields__})
+        return cls(**{name: values[name] for name in cls.__dataclass_fields__ if name in values})
 
 
 def short(value: Any) -> str:

@@ -10,7 +10,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from soc_rllib.envs import FOUR_ROOMS, FourRoomsEnv, make_env
-from soc_rllib.envs.four_rooms import HALLWAYS, OPEN, ROOMS, open_cells, room_cells
+from soc_rllib.envs.four_rooms import HALLWAYS, OPEN, ROOMS, open_cells, room_of
 
 UP, DOWN, LEFT, RIGHT = range(4)
 
@@ -18,15 +18,16 @@ UP, DOWN, LEFT, RIGHT = range(4)
 def test_the_layout_has_104_open_cells_in_four_rooms_joined_by_four_hallways():
     assert OPEN.shape == (13, 13) and OPEN.sum() == 104
     assert not OPEN[0].any() and not OPEN[-1].any() and not OPEN[:, 0].any() and not OPEN[:, -1].any()
-    rooms = {name: set(room_cells(name)) for name in ROOMS}
+    rooms = {name: {cell for cell in open_cells() if room_of(cell) == name} for name in ROOMS}
+    assert {cell for cell in open_cells() if room_of(cell) == "hallway"} == set(HALLWAYS)
     assert [len(cells) for cells in rooms.values()] == [25, 30, 25, 20]
     assert set().union(*rooms.values()) | set(HALLWAYS) == set(open_cells())
-    room_of = {cell: name for name, cells in rooms.items() for cell in cells}
+    room_at = {cell: name for name, cells in rooms.items() for cell in cells}
     joined = set()
     for hallway in HALLWAYS:
         neighbours = FourRoomsEnv.empty_neighbours(hallway)
         assert len(neighbours) == 2, "a hallway is one cell wide"
-        joined.add(frozenset(room_of[cell] for cell in neighbours))
+        joined.add(frozenset(room_at[cell] for cell in neighbours))
     assert joined == {
         frozenset({"north_west", "north_east"}),
         frozenset({"north_west", "south_west"}),
@@ -39,7 +40,8 @@ def test_the_observation_is_one_hot_over_the_open_cells_and_the_east_hallway_is_
     env = FourRoomsEnv(start=(7, 9), goal=(1, 1))
     obs, info = env.reset(seed=0)
     assert obs.shape == (104,) and obs.dtype == np.float32 and obs.sum() == 1
-    assert info["cell"] == (7, 9) and int(np.argmax(obs)) == 62 and env.cell_of(obs) == (7, 9)
+    assert info["cell"] == (7, 9) and int(np.argmax(obs)) == 62
+    assert info["room"] == "hallway" and env.step(DOWN)[4]["room"] in ("south_east", "north_east", "hallway")
 
 
 def test_a_move_goes_where_it_points_two_thirds_of_the_time_and_slips_to_a_neighbour_otherwise():
