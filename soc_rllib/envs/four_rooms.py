@@ -71,6 +71,30 @@ def room_of(cell: tuple[int, int]) -> str:
     return "hallway"
 
 
+def expected_steps_to_goal(goal: tuple[int, int], slip_probability: float = SLIP_PROBABILITY) -> dict:
+    """The least expected number of steps from each open cell to ``goal`` (0 at the goal), by value iteration
+    of ``V(s) = 1 + min_a E[V(s') | s, a]`` on the env's own dynamics: what an optimal policy needs."""
+    cells = open_cells()
+    index = {cell: number for number, cell in enumerate(cells)}
+    # transitions[a, s, s']: a move lands where it points (or stays at a wall) unless it slips to a neighbour.
+    transitions = np.zeros((len(MOVES), len(cells), len(cells)))
+    for cell, number in index.items():
+        neighbours = FourRoomsEnv.empty_neighbours(cell)
+        for action, (d_row, d_column) in enumerate(MOVES):
+            target = (cell[0] + int(d_row), cell[1] + int(d_column))
+            transitions[action, number, index[target] if OPEN[target] else number] += 1 - slip_probability
+            for other in neighbours:
+                transitions[action, number, index[other]] += slip_probability / len(neighbours)
+    values = np.zeros(len(cells))
+    for _ in range(10_000):
+        updated = 1 + (transitions @ values).min(axis=0)
+        updated[index[tuple(goal)]] = 0.0
+        if np.max(np.abs(updated - values)) < 1e-10:
+            break
+        values = updated
+    return {cell: float(values[number]) for cell, number in index.items()}
+
+
 class FourRoomsEnv(gym.Env):
     """The four-rooms grid (module docstring): reach ``goal``; moves slip with ``slip_probability``.
 

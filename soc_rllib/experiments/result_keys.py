@@ -92,6 +92,8 @@ TASK = "task"
 """Trials with a change of task (an environment's ``schedule``): the task trained on, 0 before the first change."""
 EPISODES = "episodes"
 """Trials with a change of task: training episodes so far (lifetime), the count its ``after_episodes`` reads."""
+TRAIN_EPISODE_LEN = "train_episode_len"
+"""Trials with a change of task: RLlib's mean length of the latest training episodes (steps per episode)."""
 TASK_CHANGED_AT_EPISODES = "task_changed_at_episodes"
 """Trials with a change of task: the training episodes at which the last change was applied (NaN before any)."""
 WALL_CLOCK_S = TIME_TOTAL_S

@@ -605,6 +605,7 @@ def train_trial(config: dict[str, Any], trials: dict[str, dict[str, Any]]) -> No
     import ray
     from ray.rllib.utils.metrics import (
         ENV_RUNNER_RESULTS,
+        EPISODE_LEN_MEAN,
         EPISODE_RETURN_MEAN,
         NUM_ENV_STEPS_SAMPLED_LIFETIME,
         NUM_EPISODES_LIFETIME,
@@ -658,6 +659,7 @@ def train_trial(config: dict[str, Any], trials: dict[str, dict[str, Any]]) -> No
             if schedule.changes:
                 metrics[keys.TASK] = schedule.task
                 metrics[keys.EPISODES] = int(result[ENV_RUNNER_RESULTS].get(NUM_EPISODES_LIFETIME, 0))
+                metrics[keys.TRAIN_EPISODE_LEN] = keys.finite_or_nan(result[ENV_RUNNER_RESULTS].get(EPISODE_LEN_MEAN))
                 metrics[keys.TASK_CHANGED_AT_EPISODES] = schedule.applied[-1][0] if schedule.applied else math.nan
             target = run.get("eval_stop_at_return")
             reached = target is not None and values[keys.EVAL_RETURN] >= target  # NaN (no episode) never does

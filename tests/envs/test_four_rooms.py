@@ -122,3 +122,24 @@ def test_it_is_registered_takes_its_env_config_and_passes_the_env_checker():
         warnings.simplefilter("always")
         check_env(env.unwrapped, skip_render_check=True)
     assert not [str(w.message) for w in caught]
+
+
+def test_the_optimal_expected_steps_are_the_shortest_paths_without_slips_and_longer_with_them():
+    from collections import deque
+
+    from soc_rllib.envs.four_rooms import expected_steps_to_goal
+
+    goal = (7, 9)
+    distance, queue = {goal: 0}, deque([goal])
+    while queue:  # breadth-first search over moves, the shortest path without slips
+        cell = queue.popleft()
+        for other in FourRoomsEnv.empty_neighbours(cell):
+            if other not in distance:
+                distance[other] = distance[cell] + 1
+                queue.append(other)
+    exact = expected_steps_to_goal(goal, slip_probability=0.0)
+    assert exact == {cell: float(steps) for cell, steps in distance.items()}
+    slippery = expected_steps_to_goal(goal)
+    assert slippery[goal] == 0.0
+    assert all(slippery[cell] > exact[cell] for cell in exact if cell != goal)
+    assert 1.0 < slippery[(6, 9)] < 2.0, "one step from the hallway: it lands at once with probability >= 2/3"

@@ -132,6 +132,7 @@ def test_a_trial_reports_its_task_and_where_it_changed(ray_session, tmp_path):
     (lines,) = read_results(tmp_path / "results" / "four_rooms_change").values()
     tasks = [line["task"] for line in lines]
     assert tasks[0] == 0 and tasks[-1] == 1 and tasks == sorted(tasks)
+    assert all(1 <= line["train_episode_len"] <= 100 for line in lines)
     changed_at = lines[-1]["task_changed_at_episodes"]
     assert changed_at >= 20 and all(line["episodes"] < 20 for line in lines if line["task"] == 0)
     *_, last = sorted((tmp_path / "results" / "four_rooms_change").glob("*/checkpoint_*/runner_state.json"))
