@@ -334,3 +334,29 @@ def saliency_figure(saliency: dict[str, Any], num_options: int) -> Figure:
     axes[0].legend(fontsize=8)
     fig.suptitle("What the intra-option policy reads: E_a |d log pi(a|s, option) / d x| (features per part)")
     return fig
+
+
+def token_reading_figure(reading: dict[str, Any]) -> Figure:
+    """Per option, the share of its reading on each part of the observation (``token_reading``)."""
+    names = reading["parts"]
+    rows = [(int(o), summary) for o, summary in reading["per_option"].items() if summary is not None]
+    fig = agg_figure(figsize=(max(6, 0.7 * len(names) + 2), 4))
+    ax = fig.subplots()
+    width = 0.8 / max(len(rows), 1)
+    x = np.arange(len(names))
+    for r, (option, summary) in enumerate(rows):
+        values = [summary[name] for name in names]
+        ax.bar(
+            x + (r - (len(rows) - 1) / 2) * width,
+            values,
+            width,
+            color=categorical_color(option),
+            label=f"option {option}",
+        )
+    ax.set_xticks(x, [name.replace("_", " ") for name in names], fontsize=8, rotation=30)
+    ax.set_ylabel("share of the option's attention")
+    ax.set_ylim(0, 1)
+    ax.legend(fontsize=8)
+    fig.suptitle("What each option reads: its active mechanisms' attention over the tokens, by part")
+    fig.tight_layout()
+    return fig

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import json
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from soc_rllib.algorithms.soc.columns import BETA, BETA_FIRED, OPTION, OPTION_SWITCHED
-from soc_rllib.analysis import figures
+from soc_rllib.analysis import figures, token_reading
 from soc_rllib.analysis.checkpoint import check_spaces, inspect_checkpoint, load_module
 from soc_rllib.analysis.rollout import action_distributions, run_episodes, termination_advantages
 from soc_rllib.analysis.saliency import group_saliency, policy_input_saliency
@@ -21,6 +22,7 @@ MECHANISM_FIGURE = "mechanism_selection.png"
 CORRELATION_FIGURE = "option_correlation.png"
 STATISTICS_FIGURE = "option_statistics.png"
 SALIENCY_FIGURE = "input_saliency.png"
+TOKEN_READING_FIGURE = "token_reading.png"
 DPI = 120
 DURATION_DEFINITION = (
     "steps of one option call: a call starts when an option is picked (episode start or beta fired, "
@@ -46,7 +48,9 @@ def analyze(
     writes into ``out``: ``option_trajectory.png``, ``mechanism_selection.png`` (SOC
     only), ``option_correlation.png``, ``option_statistics.png``,
     ``input_saliency.png`` (envs with ``observation_groups``, discrete actions: see
-    ``saliency``) and ``option_analysis.json`` with every number. Returns the JSON's content.
+    ``saliency``), ``token_reading.png`` (SOC with ``mechanism_inputs="tokens"`` on MiniGrid or an env with
+    ``observation_groups``: see ``token_reading``) and ``option_analysis.json`` with every number. Returns the
+    JSON's content.
 
     Raises:
         FileNotFoundError: ``checkpoint`` does not exist.
@@ -73,6 +77,8 @@ def analyze(
             policy_input_saliency(module, rollout), rollout.obs, rollout.option, num_options, observation_groups
         )
 
+    reading = _token_reading(module, rollout, observation_groups, env)
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written = _write_figures(
@@ -81,6 +87,9 @@ def analyze(
     if saliency is not None:
         _save(figures.saliency_figure(saliency, num_options), out / SALIENCY_FIGURE)
         written["input_saliency"] = SALIENCY_FIGURE
+    if reading is not None:
+        _save(figures.token_reading_figure(reading), out / TOKEN_READING_FIGURE)
+        written["token_reading"] = TOKEN_READING_FIGURE
     result = {
         "checkpoint": str(info.path),
         "module_checkpoint": str(info.module_path),
@@ -96,6 +105,7 @@ def analyze(
         "statistics": stats,
         "mechanism_selection": mechanisms,
         "input_saliency": saliency,
+        "token_reading": reading,
         "option_correlation": correlation,
         "episode_details": [
             _episode_detail(rollout, index, segments[index], advantages) for index in range(rollout.num_episodes)
@@ -105,6 +115,20 @@ def analyze(
     (out / JSON_FILE).write_text(json.dumps(result, indent=1))
     result["json"] = str(out / JSON_FILE)
     return result
+
+
+def _token_reading(module, rollout, observation_groups, env: str) -> dict[str, Any] | None:
+    """What each option's mechanisms attend to, by part (SOC with token inputs; None otherwise or without parts)."""
+    if not token_reading.reads_tokens(module):
+        return None
+    if env.startswith("MiniGrid-"):
+        parts_of = partial(token_reading.minigrid_parts, module)
+    elif observation_groups is not None:
+        parts_of = token_reading.grouped_parts(module, observation_groups)
+    else:
+        return None
+    readings = token_reading.token_readings(module, rollout)
+    return token_reading.reading_summary(readings, rollout, module.num_options, parts_of)
 
 
 def _roll_out(info, env: str, env_config, episodes: int, seed: int, explore: bool, num_frames: int):
