@@ -36,14 +36,27 @@ class CorridorEnv(gym.Env):
 
 
 class DictObservationEnv(CorridorEnv):
-    """The corridor behind a Dict observation: a space SOC refuses."""
+    """The corridor behind a Dict observation (a Box and a Discrete copy of the cell): the algorithms flatten it."""
 
     def __init__(self, **config) -> None:
         super().__init__(**config)
-        self.observation_space = gym.spaces.Dict({"cell": self.observation_space})
+        self.observation_space = gym.spaces.Dict(
+            {"cell": self.observation_space, "index": gym.spaces.Discrete(self.length)}
+        )
 
     def _observation(self):
-        return {"cell": super()._observation()}
+        return {"cell": super()._observation(), "index": self._cell}
+
+
+class TextObservationEnv(CorridorEnv):
+    """The corridor told in words: a space that does not flatten, which the algorithms refuse."""
+
+    def __init__(self, **config) -> None:
+        super().__init__(**config)
+        self.observation_space = gym.spaces.Text(max_length=8)
+
+    def _observation(self):
+        return str(self._cell)
 
 
 if "Corridor-v0" not in gym.registry:

@@ -16,11 +16,11 @@ from __future__ import annotations
 
 import functools
 import importlib
+import inspect
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 from ray.tune.registry import register_env
 
 from soc_rllib.envs.four_rooms import FourRoomsEnv
@@ -77,6 +77,22 @@ def _entry_point(name: str):
         return getattr(importlib.import_module(module), attribute)
     except AttributeError as error:
         raise ValueError(f"module {module!r} has no {attribute!r} (from the entry point {name!r})") from error
+
+
+RLLIB_STYLE_PARAMETERS = ("config", "env_config")
+
+
+def _build_entry_point(factory, config: dict[str, Any]) -> gym.Env:
+    """``factory(**config)``, gymnasium's way; an env written RLlib's way, whose one parameter is its config dict
+    (``def __init__(self, config=None)``, as RLlib's example envs), gets the dict itself."""
+    try:
+        parameters = list(inspect.signature(factory).parameters.values())
+    except (TypeError, ValueError):  # a builtin or C extension: no signature to read
+        parameters = []
+    positional = (inspect.Parameter.POSITIONAL_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)
+    if len(parameters) == 1 and parameters[0].name in RLLIB_STYLE_PARAMETERS and parameters[0].kind in positional:
+        return factory(config)
+    return factory(**config)
 
 
 def check_env_name(name: str, modules: Sequence[str] = ()) -> None:
@@ -136,7 +152,7 @@ def make_env(name: str, env_config: Mapping[str, Any] | None = None, modules: Se
     config = check_env_config(name, env_config)
     if not is_ours(name):
         check_env_name(name, modules)
-        return _entry_point(name)(**config) if ":" in name else gym.make(name, **config)
+        return _build_entry_point(_entry_point(name), config) if ":" in name else gym.make(name, **config)
     if name.startswith(MINIGRID_PREFIX):
         return make_minigrid(name, **config)
     if name == SPARSE_REACHER:
@@ -146,14 +162,18 @@ def make_env(name: str, env_config: Mapping[str, Any] | None = None, modules: Se
 
 
 def check_spaces(env: gym.Env, name: str) -> None:
-    """A ``ValueError`` naming the space when SOC and the baselines cannot take ``env``'s spaces."""
+    """A ``ValueError`` naming the space when SOC and the baselines cannot take ``env``'s spaces.
+
+    Observations the networks do not read as they are (Discrete, Dict, Tuple, ...) are fine: the algorithms
+    flatten them (``algorithms.connectors.FlattenObservationsMixin``); only spaces that do not flatten fail.
+    """
+    from soc_rllib.algorithms.connectors import flattens
+
     observation, action = env.observation_space, env.action_space
-    image = isinstance(observation, gym.spaces.Box) and len(observation.shape) == 3 and observation.dtype == np.uint8
-    vector = isinstance(observation, gym.spaces.Box) and len(observation.shape) == 1
-    if not (image or vector):
+    if not flattens(observation):
         raise ValueError(
-            f"{name}'s observation space {observation} is not supported: give a flat vector Box (n,) or a uint8 "
-            "image Box (H, W, C), e.g. through gymnasium.wrappers.FlattenObservation"
+            f"{name}'s observation space {observation} is not supported: give a Box, a Discrete, MultiDiscrete or "
+            "MultiBinary space, or a Dict or Tuple of them (flattened to one vector), or a uint8 image Box (H, W, C)"
         )
     if not (isinstance(action, gym.spaces.Discrete) or (isinstance(action, gym.spaces.Box) and len(action.shape) == 1)):
         raise ValueError(f"{name}'s action space {action} is not supported: give Discrete(n) or a 1-D Box")

@@ -331,9 +331,10 @@ def test_unimportable_modules_and_entry_points_are_named(name, modules, expected
 
 
 def test_spaces_the_networks_cannot_take_are_refused_naming_the_space():
-    env = make_env("corridor_env:DictObservationEnv")
-    with pytest.raises(ValueError, match=r"observation space Dict\('cell': Box.*is not supported.*FlattenObservation"):
-        check_spaces(env, "corridor_env:DictObservationEnv")
+    env = make_env("corridor_env:TextObservationEnv")
+    with pytest.raises(ValueError, match=r"observation space Text\(.*is not supported: give a Box, a Discrete"):
+        check_spaces(env, "corridor_env:TextObservationEnv")
+    check_spaces(make_env("corridor_env:DictObservationEnv"), "corridor_env:DictObservationEnv")  # it flattens
     cartpole = make_env("CartPole-v1")
     cartpole.action_space = gym.spaces.MultiDiscrete([2, 3])
     with pytest.raises(ValueError, match=r"action space MultiDiscrete\(\[2 3\]\) is not supported"):

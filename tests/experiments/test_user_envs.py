@@ -47,8 +47,8 @@ def test_a_gymnasium_id_without_a_preset_runs_the_library_defaults_and_the_plan_
         ),
         ("Corridor-v0", r"environments\[0\]: unknown environment 'Corridor-v0'"),  # its module not imported
         (
-            "corridor_env:DictObservationEnv",
-            r"environments\[0\]: corridor_env:DictObservationEnv's observation space Dict\('cell': .* not supported",
+            "corridor_env:TextObservationEnv",
+            r"environments\[0\]: corridor_env:TextObservationEnv's observation space Text\(.* not supported",
         ),
         ({"name": "CartPole-v1", "modules": "corridor_env"}, r"environments\[0\]\.modules: must be a list"),
         (

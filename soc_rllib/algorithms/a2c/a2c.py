@@ -34,6 +34,7 @@ from soc_rllib.algorithms.a2c.a2c_learner import MEAN_ADVANTAGE_KEY, MEAN_VALUE_
 from soc_rllib.algorithms.a2c.a2c_rl_module import CORES, A2CTorchRLModule
 from soc_rllib.algorithms.a2c.rollout_batch import A2CRolloutBatcher
 from soc_rllib.algorithms.config_keywords import set_provided
+from soc_rllib.algorithms.connectors import FlattenObservationsMixin
 from soc_rllib.algorithms.network_settings import NETWORK_DEFAULTS, shared_model_config
 from soc_rllib.algorithms.presets import library_default, preset
 from soc_rllib.algorithms.reported_series import ReportedSeries
@@ -51,7 +52,7 @@ from soc_rllib.algorithms.validation import (
 PRESET_KEYS = ("lr", "gamma", "num_mechanisms", "top_k", "mechanism_hidden_size", "value_size")
 
 
-class A2CConfig(AlgorithmConfig):
+class A2CConfig(FlattenObservationsMixin, AlgorithmConfig):
     """Builds an A2C (``core="lstm"``) or A2C-RIM (``core="rim"``) algorithm.
 
     Example::

@@ -21,7 +21,7 @@ from ray.rllib.algorithms.ppo.ppo import (
 from ray.rllib.core.learner.learner import ENTROPY_KEY, POLICY_LOSS_KEY, VF_LOSS_KEY
 from ray.rllib.utils.annotations import override
 
-from soc_rllib.algorithms.connectors import FloatObservationsMixin
+from soc_rllib.algorithms.connectors import FlattenObservationsMixin, FloatObservationsMixin
 from soc_rllib.algorithms.presets import library_default, preset
 from soc_rllib.algorithms.reported_series import ReportedSeries
 from soc_rllib.algorithms.validation import check_discount_and_clipping, check_learning_rate
@@ -49,7 +49,7 @@ PPO_LEARNER_METRICS = (
 """What RLlib's PPO Learner logs every update (its KL coefficient too when the KL loss is on)."""
 
 
-class PPOLSTMConfig(FloatObservationsMixin, PPOConfig):
+class PPOLSTMConfig(FlattenObservationsMixin, FloatObservationsMixin, PPOConfig):
     """PPOConfig with an LSTM model and float casting of image observations."""
 
     def __init__(self, algo_class: type | None = None) -> None:

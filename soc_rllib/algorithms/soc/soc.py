@@ -53,6 +53,7 @@ from ray.rllib.utils.numpy import convert_to_numpy
 from ray.rllib.utils.serialization import deserialize_type
 
 from soc_rllib.algorithms.config_keywords import set_provided
+from soc_rllib.algorithms.connectors import FlattenObservationsMixin
 from soc_rllib.algorithms.network_settings import NETWORK_DEFAULTS, shared_model_config
 from soc_rllib.algorithms.presets import library_default, preset
 from soc_rllib.algorithms.reported_series import ReportedSeries
@@ -147,7 +148,7 @@ def replay_buffer_class(replay_buffer_config: dict[str, Any]) -> type[SequenceEp
     return None
 
 
-class SOCConfig(AlgorithmConfig):
+class SOCConfig(FlattenObservationsMixin, AlgorithmConfig):
     """Builds an SOC algorithm.
 
     Example::
