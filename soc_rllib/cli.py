@@ -54,6 +54,14 @@ def _analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def _settings(args: argparse.Namespace) -> int:
+    """Every training setting of SOC or OC: default, thesis value, allowed values and what it does."""
+    from soc_rllib.algorithms.settings_reference import settings_reference, settings_table
+
+    print(settings_reference() if args.algorithm is None else settings_table(args.algorithm), end="")
+    return 0
+
+
 def _mapping_argument(flag: str, text: str | None) -> dict | None:
     """A YAML mapping given on the command line; a ``ValueError`` naming ``flag`` otherwise."""
     if text is None:
@@ -164,6 +172,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--env-config", help="the env's env_config as a YAML mapping, e.g. '{num_goals: 5, variant: authors}'"
     )
     analyze.set_defaults(handler=_analyze)
+    settings = commands.add_parser(
+        "settings", help="every training setting of SOC or OC: default, thesis value, allowed values, what it does"
+    )
+    settings.add_argument(
+        "algorithm", nargs="?", choices=("SOC", "OC"), help="one table; without it, both (docs/settings.md)"
+    )
+    settings.set_defaults(handler=_settings)
     schema = commands.add_parser("schema", help="print the JSON Schema of experiment files (tune_configs/*.yaml)")
     schema.set_defaults(handler=_schema)
     tune = commands.add_parser("tune", help="run an experiment file (tune_configs/*.yaml) with Ray Tune, then report")
