@@ -39,7 +39,7 @@ from ray import tune
 from soc_rllib.algorithms.threads import set_learner_threads
 from soc_rllib.experiments import result_keys as keys
 from soc_rllib.experiments.metrics import auc_normalised
-from soc_rllib.experiments.planning import asha_rungs, estimate_left, plan
+from soc_rllib.experiments.planning import asha_rungs, estimate_left, format_duration, plan
 from soc_rllib.experiments.point_asha import PointASHA, PointASHAState, finite_mean
 from soc_rllib.experiments.report import (
     PARAMS_FILE,
@@ -421,7 +421,20 @@ def write_spec(spec: ExperimentSpec, experiment_dir: str) -> None:
 
 
 class EvaluationLines(tune.Callback):
-    """Level 1's progress on the driver: one line per trial per evaluation."""
+    """Level 1's progress on the driver: one line per trial per evaluation, then one for the whole experiment.
+
+    The whole's line counts trials done and running and env steps done of the plan's total (a trial carried
+    over from ``--carry-from`` at its budget; on ``--resume``, Tune's restored trials at their last results),
+    and gives an ETA from the env steps per second this run has measured since its first report.
+    """
+
+    def __init__(self, planned_trials: int, total_env_steps: int, budget_env_steps: int, carried_trials: int = 0):
+        self.planned_trials = planned_trials
+        self.total_env_steps = total_env_steps
+        self.budget_env_steps = budget_env_steps
+        self.carried_trials = carried_trials
+        self.started = time.monotonic()
+        self.first: tuple[float, int] | None = None  # (time, env steps done) at this run's first report
 
     def on_trial_result(self, iteration, trials, trial, result, **info) -> None:
         print(
@@ -429,6 +442,37 @@ class EvaluationLines(tune.Callback):
             f"eval return {result[keys.EVAL_RETURN]:.3f}, {result[keys.ENV_STEPS_PER_S]:.0f} env steps/s",
             flush=True,
         )
+        print(self.progress(trials, trial, result), flush=True)
+
+    def progress(self, trials, current, result) -> str:
+        """The experiment's line: trials done and running, env steps done, elapsed and the ETA."""
+        done_trials, running, env_steps = self.carried_trials, 0, self.carried_trials * self.budget_env_steps
+        for trial in trials:
+            last = result if trial is current else (trial.last_result or {})
+            steps = min(int(last.get(keys.ENV_STEPS, 0) or 0), self.budget_env_steps)
+            if trial is not current and trial.status == "TERMINATED":
+                done_trials += 1
+                steps = steps if last else self.budget_env_steps
+            elif trial is current and steps >= self.budget_env_steps:
+                done_trials += 1
+            elif trial.status == "RUNNING" or trial is current:
+                running += 1
+            env_steps += steps
+        now = time.monotonic()
+        if self.first is None:
+            self.first = (now, env_steps)
+        share = env_steps / self.total_env_steps if self.total_env_steps else 1.0
+        line = (
+            f"progress: {done_trials}/{self.planned_trials} trials done, {running} running; "
+            f"{env_steps:,} of {self.total_env_steps:,} env steps ({share:.0%}); "
+            f"{format_duration(now - self.started)} elapsed"
+        )
+        seconds, measured = now - self.first[0], env_steps - self.first[1]
+        if measured <= 0 or seconds <= 0:
+            return line + "; ETA after the next report"
+        rate = measured / seconds
+        left = max(self.total_env_steps - env_steps, 0) / rate
+        return line + f"; ETA {format_duration(left)} at the {rate:,.0f} env steps/s measured in this run"
 
 
 def _new_tuner(spec: ExperimentSpec, trainable, storage_path: str, verbose: int, carried: Carried):
@@ -498,7 +542,11 @@ def _new_tuner(spec: ExperimentSpec, trainable, storage_path: str, verbose: int,
             checkpoint_config=tune.CheckpointConfig(num_to_keep=spec.checkpoints_to_keep),
             verbose=TUNE_VERBOSITY[verbose],
             callbacks=[
-                *([EvaluationLines()] if verbose == 1 else []),
+                *(
+                    [EvaluationLines(spec.num_trials, spec.total_env_steps, spec.budget_env_steps, len(carried.runs))]
+                    if verbose == 1
+                    else []
+                ),
                 *([PointASHAState(scheduler)] if scheduler else []),  # Tune saves no scheduler's state itself
             ],
         ),
