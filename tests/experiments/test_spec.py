@@ -278,6 +278,7 @@ EXPECTED_TRIALS = {
     "study_input_tokens.yaml": 2 * 4,
     "study_inputs_mb25.yaml": 7 * 3,
     "study_four_rooms_transfer.yaml": 6 * 5,
+    "study_reward_scale.yaml": 5 * 3 * 3,
     "study_options_normalised_prior_doorkey_rerun.yaml": 5,
     "study_options_prior_doorkey.yaml": 1 * 1 * 5,
     "study_options_prior_centred.yaml": 4 * 1 * 3,
