@@ -23,6 +23,8 @@ import torch
 from ray.rllib.connectors.common.flatten_observations import FlattenObservations
 from ray.rllib.connectors.connector_v2 import ConnectorV2
 from ray.rllib.core.columns import Columns
+from ray.rllib.utils.numpy import flatten_inputs_to_1d_tensor
+from ray.rllib.utils.spaces.space_utils import get_base_struct_from_space
 
 OBSERVATION_COLUMNS = (Columns.OBS, Columns.NEXT_OBS)
 
@@ -85,3 +87,24 @@ class FlattenObservationsMixin:
         if space is not None and not takes_as_is(space) and not flattened:
             pipeline.prepend(FlattenObservations())
         return pipeline
+
+
+class FlattenedObservations(gym.ObservationWrapper):
+    """An env whose observations are flattened as ``FlattenObservations`` flattens them for the module.
+
+    For running a trained module outside RLlib's EnvRunners (``soc-rllib analyze``): the same space (the
+    connector's own) and the same function (RLlib's ``flatten_inputs_to_1d_tensor``), so the module sees what
+    it was trained on.
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        connector = FlattenObservations(
+            input_observation_space=env.observation_space, input_action_space=env.action_space
+        )
+        self.observation_space = connector.observation_space
+        self._structure = get_base_struct_from_space(env.observation_space)
+
+    def observation(self, observation):
+        flat = flatten_inputs_to_1d_tensor(observation, spaces_struct=self._structure, batch_axis=False)
+        return np.asarray(flat, dtype=np.float32)

@@ -133,9 +133,12 @@ def _token_reading(module, rollout, observation_groups, env: str) -> dict[str, A
 
 def _roll_out(info, env: str, env_config, episodes: int, seed: int, explore: bool, num_frames: int):
     """(the checkpoint's module, its rollout, the env's ``observation_groups`` or None) on a fresh ``env``."""
+    from soc_rllib.algorithms.connectors import FlattenedObservations, takes_as_is
     from soc_rllib.envs import make_env
 
     environment = make_env(env, env_config)
+    if not takes_as_is(environment.observation_space):  # the module was trained on the flattened observations
+        environment = FlattenedObservations(environment)
     try:
         check_spaces(info, environment, env)
         module = load_module(info)
@@ -150,7 +153,9 @@ def _roll_out(info, env: str, env_config, episodes: int, seed: int, explore: boo
         )
     finally:
         environment.close()
-    return module, rollout, getattr(environment.unwrapped, "observation_groups", None)
+    # An env's parts index its own observations, not the flattened ones.
+    flattened = isinstance(environment, FlattenedObservations)
+    return module, rollout, None if flattened else getattr(environment.unwrapped, "observation_groups", None)
 
 
 def _write_figures(

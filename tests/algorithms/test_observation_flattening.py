@@ -116,3 +116,28 @@ def test_an_entry_point_written_rllibs_way_gets_its_config_dict_and_a_gymnasium_
     assert six_rooms.observation_space == gym.spaces.Discrete(117)
     corridor = make_env(DICT_ENV, {"length": 6})
     assert corridor.observation_space["index"] == gym.spaces.Discrete(6)
+
+
+def test_analyze_runs_a_checkpoint_trained_on_flattened_observations(ray_session, tmp_path):
+    from soc_rllib.algorithms.connectors import FlattenedObservations
+    from soc_rllib.analysis import analyze
+
+    config = (
+        SOCConfig()
+        .environment(SixRoomEnv)
+        .training(**FAST_TRAINING)
+        .env_runners(num_env_runners=0, num_envs_per_env_runner=2, rollout_fragment_length=20)
+        .reporting(min_sample_timesteps_per_iteration=200)
+        .debugging(seed=0)
+    )
+    algo = config.build_algo()
+    try:
+        algo.train()
+        path = algo.save_to_path(tmp_path / "six_rooms")
+    finally:
+        algo.stop()
+    env = FlattenedObservations(SixRoomEnv({}))
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.contains(obs) and obs.sum() == 1.0  # one-hot, as the connector gives it
+    result = analyze(path, "ray.rllib.examples.envs.classes.six_room_env:SixRoomEnv", episodes=1, out=tmp_path / "a")
+    assert result["statistics"]["num_steps"] >= 1
