@@ -100,10 +100,9 @@ class GroupTokenizer(nn.Module):
         self.register_buffer("feature_index", index, persistent=False)
         self.weight = nn.Parameter(torch.empty(self.num_tokens, width, token_size))
         self.bias = nn.Parameter(torch.empty(self.num_tokens, token_size))
-        sizes = torch.tensor([len(group) for group in groups], dtype=torch.float32)
-        for number in range(self.num_tokens):
-            uniform_(self.weight.data[number], int(sizes[number]))
-            uniform_(self.bias.data[number], int(sizes[number]))
+        for number, group in enumerate(groups):  # each token's map initialised for its own group's size
+            uniform_(self.weight.data[number], len(group))
+            uniform_(self.bias.data[number], len(group))
         self.mix = nn.Linear(token_size, token_size)
 
     @property
