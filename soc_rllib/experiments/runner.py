@@ -434,7 +434,8 @@ class EvaluationLines(tune.Callback):
         self.budget_env_steps = budget_env_steps
         self.carried_trials = carried_trials
         self.started = time.monotonic()
-        self.first: tuple[float, int] | None = None  # (time, env steps done) at this run's first report
+        self.first_report: float | None = None  # when this run's first report came
+        self.seen: dict[int, int] = {}  # env steps of each trial at its first report in this run
 
     def on_trial_result(self, iteration, trials, trial, result, **info) -> None:
         print(
@@ -447,6 +448,7 @@ class EvaluationLines(tune.Callback):
     def progress(self, trials, current, result) -> str:
         """The experiment's line: trials done and running, env steps done, elapsed and the ETA."""
         done_trials, running, env_steps = self.carried_trials, 0, self.carried_trials * self.budget_env_steps
+        measured = 0  # env steps trained in this run since each trial's first report in it
         for trial in trials:
             last = result if trial is current else (trial.last_result or {})
             steps = min(int(last.get(keys.ENV_STEPS, 0) or 0), self.budget_env_steps)
@@ -458,16 +460,18 @@ class EvaluationLines(tune.Callback):
             elif trial.status == "RUNNING" or trial is current:
                 running += 1
             env_steps += steps
+            if trial is current or id(trial) in self.seen:  # counted from the trial's own first report
+                measured += steps - self.seen.setdefault(id(trial), steps)
         now = time.monotonic()
-        if self.first is None:
-            self.first = (now, env_steps)
+        if self.first_report is None:
+            self.first_report = now
         share = env_steps / self.total_env_steps if self.total_env_steps else 1.0
         line = (
             f"progress: {done_trials}/{self.planned_trials} trials done, {running} running; "
             f"{env_steps:,} of {self.total_env_steps:,} env steps ({share:.0%}); "
             f"{format_duration(now - self.started)} elapsed"
         )
-        seconds, measured = now - self.first[0], env_steps - self.first[1]
+        seconds = now - self.first_report
         if measured <= 0 or seconds <= 0:
             return line + "; ETA after the next report"
         rate = measured / seconds

@@ -37,9 +37,12 @@ def test_the_line_counts_trials_and_env_steps_and_gives_an_eta_from_this_runs_sp
     assert first.endswith("ETA after the next report")
     a.last_result = {"env_steps": 20_000}
     clock.now += 100
-    second = lines.progress([a, b, c, d], b, {"env_steps": 40_000})  # 60k done, 40k of them in 100 s
-    assert "60,000 of 400,000 env steps (15%); 2 min elapsed" in second
-    assert second.endswith("ETA 14 min at the 400 env steps/s measured in this run")  # 340k left at 400 per s
+    second = lines.progress([a, b, c, d], b, {"env_steps": 40_000})  # b's first report: nothing measured yet
+    assert "60,000 of 400,000 env steps (15%); 2 min elapsed" in second and second.endswith("next report")
+    b.last_result = {"env_steps": 40_000}
+    third = lines.progress([a, b, c, d], a, {"env_steps": 60_000})  # a trained 40k in this run's 100 s
+    assert "100,000 of 400,000 env steps (25%)" in third
+    assert third.endswith("ETA 12 min at the 400 env steps/s measured in this run")  # 300k left at 400 per s
 
 
 def test_a_trial_at_its_budget_is_done_and_carried_or_restored_trials_count_as_done(clock):
