@@ -13,8 +13,10 @@ which decides how typical the final checkpoint's duration is.
     python benchmarks/option_subtasks.py results/study_options_screen --env MiniGrid-DoorKey-5x5-v0 \\
         --out subtasks.md --json subtasks.json
 
-Each analysis (JSON and figures) is kept under ``--analyses-to/EXPERIMENT/TRIAL_DIR`` (default: an
-``option_analysis`` folder in the trial's directory); ``--json`` writes the numbers of every run to one file.
+Each analysis (JSON and figures) is written to an ``option_analysis`` folder in the trial's directory;
+``--analyses-to`` also keeps its numbers, gzipped and without the figures, under
+``--analyses-to/EXPERIMENT/TRIAL_DIR/option_analysis.json.gz`` (what a committed results tree holds);
+``--json`` writes the numbers of every run to one file.
 """
 
 from __future__ import annotations
@@ -77,7 +79,7 @@ def analyse_experiment(
     experiment_dir: Path, env: str, episodes: int, analyses_to: Path | None, records: list[dict]
 ) -> str:
     """The experiment's table; appends one record per analysed run to ``records``."""
-    from soc_rllib.analysis.option_analysis import analyze
+    from soc_rllib.analysis.option_analysis import analyze, keep_numbers
 
     experiment = load_experiment(experiment_dir)
     _, _, groups = summarise(experiment)
@@ -102,10 +104,10 @@ def analyse_experiment(
     for group in groups:
         divided, durations = [], []
         for run in sorted(group.complete, key=lambda run: run.seed):
-            out = (
-                analyses_to / experiment.name / run.directory.name if analyses_to else run.directory / "option_analysis"
-            )
+            out = run.directory / "option_analysis"
             result = analyze(last_checkpoint(run.directory), env, episodes, out, explore=True)
+            if analyses_to:
+                keep_numbers(out, analyses_to / experiment.name / run.directory.name)
             stats = result["statistics"]
             owned = owners(stats["subtasks"])
             final_v = run_metric(run, METRIC_V, group.budget_env_steps)
@@ -156,7 +158,7 @@ def main() -> None:
     parser.add_argument("experiments", nargs="+", type=Path, help="experiment directories (STORAGE/NAME)")
     parser.add_argument("--env", required=True, help="the experiments' environment, e.g. MiniGrid-DoorKey-6x6-v0")
     parser.add_argument("--episodes", type=int, default=20)
-    parser.add_argument("--analyses-to", type=Path, help="keep each run's analysis under this directory")
+    parser.add_argument("--analyses-to", type=Path, help="keep each run's numbers (gzipped JSON) under this directory")
     parser.add_argument("--out", type=Path, help="write the tables to this Markdown file (default: print)")
     parser.add_argument("--json", type=Path, help="write every run's numbers to this JSON file")
     args = parser.parse_args()

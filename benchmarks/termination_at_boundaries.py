@@ -1,7 +1,7 @@
 """Does beta fire where a DoorKey sub-task ends? Termination at sub-task boundaries against elsewhere.
 
-Reads the option analyses that ``benchmarks/option_subtasks.py`` keeps (``option_analysis.json`` of
-``soc-rllib analyze``: per step, beta of the running option at s_t, whether it fired, the sub-task of
+Reads the option analyses that ``benchmarks/option_subtasks.py`` keeps (``option_analysis.json.gz``, or
+the ``option_analysis.json`` of ``soc-rllib analyze``: per step, beta of the running option at s_t, whether it fired, the sub-task of
 s_t). A *boundary* step is the first state of a new sub-task (the key just picked up, the door just
 opened); every other step but an episode's first is *elsewhere*. Options cut at sub-task boundaries
 would show a beta there well above beta elsewhere; a ratio near 1 means beta fires at one rate
@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from soc_rllib.analysis.option_analysis import JSON_FILE, KEPT_JSON_FILE, read_analysis
 from soc_rllib.experiments.report import format_mean_std
 
 SEED_IN_NAME = re.compile(r"^(?P<row>.+?)_(?P<env>[^_]+)_seed(?P<seed>\d+)_")
@@ -69,14 +70,15 @@ def mean_off_diagonal(matrix: list[list[float]]) -> float:
 
 
 def collect(analysis_dirs: list[Path]) -> list[dict]:
-    """One record per ``option_analysis.json`` under the directories: its study, row, seed and statistics."""
+    """One record per analysis under the directories (kept or not): its study, row, seed and statistics."""
     records = []
     for directory in analysis_dirs:
-        for path in sorted(directory.rglob("option_analysis.json")):
+        paths = (path for path in directory.rglob("option_analysis.json*") if path.name in (JSON_FILE, KEPT_JSON_FILE))
+        for path in sorted(paths):
             name = SEED_IN_NAME.match(path.parent.name)
             if name is None:
                 continue
-            analysis = json.loads(path.read_text(encoding="utf-8"))
+            analysis = read_analysis(path)
             stats = analysis["statistics"]
             records.append(
                 {
@@ -136,13 +138,13 @@ def table(records: list[dict]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("analyses", nargs="+", type=Path, help="directories holding option_analysis.json files")
+    parser.add_argument("analyses", nargs="+", type=Path, help="directories holding option analyses (.json or .json.gz)")
     parser.add_argument("--out", type=Path, help="write the tables (markdown) here as well")
     parser.add_argument("--json", type=Path, help="write every run's numbers here")
     args = parser.parse_args(argv)
     records = collect(args.analyses)
     if not records:
-        parser.error("no option_analysis.json under the directories given")
+        parser.error("no option_analysis.json(.gz) under the directories given")
     text = table(records)
     print(text)
     if args.out:

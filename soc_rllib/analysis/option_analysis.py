@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import gzip
 import json
+import shutil
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -17,6 +19,9 @@ from soc_rllib.analysis.saliency import group_saliency, policy_input_saliency
 from soc_rllib.analysis.statistics import episode_segments, option_correlation, option_statistics
 
 JSON_FILE = "option_analysis.json"
+KEPT_JSON_FILE = JSON_FILE + ".gz"
+"""What a results tree keeps of an analysis: its numbers gzipped (about 50x smaller than the JSON, which is
+mostly per-step episode details), without the figures, which ``analyze`` redraws from the run's checkpoint."""
 TRAJECTORY_FIGURE = "option_trajectory.png"
 MECHANISM_FIGURE = "mechanism_selection.png"
 CORRELATION_FIGURE = "option_correlation.png"
@@ -115,6 +120,28 @@ def analyze(
     (out / JSON_FILE).write_text(json.dumps(result, indent=1))
     result["json"] = str(out / JSON_FILE)
     return result
+
+
+def keep_numbers(analysis_dir: str | Path, to: str | Path) -> Path:
+    """Copy the analysis in ``analysis_dir`` into ``to`` as ``KEPT_JSON_FILE``; returns its path.
+
+    The gzip header carries no time stamp, so the same analysis gives the same bytes (no git churn).
+    """
+    target = Path(to) / KEPT_JSON_FILE
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with (Path(analysis_dir) / JSON_FILE).open("rb") as source, target.open("wb") as raw:
+        with gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0) as packed:
+            shutil.copyfileobj(source, packed)
+    return target
+
+
+def read_analysis(path: str | Path) -> dict[str, Any]:
+    """The numbers of an analysis from its ``JSON_FILE`` or a kept ``KEPT_JSON_FILE``."""
+    path = Path(path)
+    if path.name.endswith(".gz"):
+        with gzip.open(path, "rt", encoding="utf-8") as handle:
+            return json.load(handle)
+    return json.loads(path.read_text(encoding="utf-8"))
 
 
 def _token_reading(module, rollout, observation_groups, env: str) -> dict[str, Any] | None:

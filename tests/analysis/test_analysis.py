@@ -16,6 +16,7 @@ from soc_rllib.algorithms.soc.columns import OPTION
 from soc_rllib.analysis import (
     CORRELATION_FIGURE,
     JSON_FILE,
+    KEPT_JSON_FILE,
     MECHANISM_FIGURE,
     STATISTICS_FIGURE,
     SUBTASKS,
@@ -23,9 +24,11 @@ from soc_rllib.analysis import (
     action_distributions,
     analyze,
     inspect_checkpoint,
+    keep_numbers,
     load_module,
     option_calls,
     option_values,
+    read_analysis,
     run_episodes,
     termination_advantages,
 )
@@ -83,6 +86,17 @@ def test_every_figure_and_the_json_are_written(soc_analysis):
     written = json.loads((out / JSON_FILE).read_text())
     assert written["algorithm"] == "SOC" and written["num_options"] == 3 and written["episodes"] == 3
     assert written["statistics"] == json.loads(json.dumps(result["statistics"]))
+
+
+def test_the_kept_numbers_are_the_json_gzipped_alone_and_the_same_bytes_each_time(soc_analysis, tmp_path):
+    _, out = soc_analysis
+    first = keep_numbers(out, tmp_path / "kept")
+    assert first == tmp_path / "kept" / KEPT_JSON_FILE
+    assert [path.name for path in first.parent.iterdir()] == [KEPT_JSON_FILE], "the figures are not kept"
+    assert first.stat().st_size < (out / JSON_FILE).stat().st_size / 5
+    assert read_analysis(first) == read_analysis(out / JSON_FILE) == json.loads((out / JSON_FILE).read_text())
+    again = keep_numbers(out, tmp_path / "again")
+    assert again.read_bytes() == first.read_bytes(), "no time stamp in the gzip header"
 
 
 def test_usage_fractions_sum_to_one_and_match_the_recorded_options(soc_analysis):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gzip
 import json
 import math
 
@@ -50,7 +51,8 @@ def test_the_option_correlation_leaves_out_each_option_with_itself():
     assert mean_off_diagonal([[1.0, 0.2, 0.4], [0.2, 1.0, 0.6], [0.4, 0.6, 1.0]]) == pytest.approx(0.4)
 
 
-def test_the_script_reads_the_analyses_under_a_directory_by_their_trial_names(tmp_path, capsys):
+@pytest.mark.parametrize("kept", [False, True], ids=["as_analyze_writes_it", "kept_gzipped"])
+def test_the_script_reads_the_analyses_under_a_directory_by_their_trial_names(tmp_path, capsys, kept):
     run = tmp_path / "study_x" / "SOC_prior_0.1_DoorKey-6x6_seed3_ab12c_00001"
     run.mkdir(parents=True)
     analysis = {
@@ -58,7 +60,11 @@ def test_the_script_reads_the_analyses_under_a_directory_by_their_trial_names(tm
         "option_correlation": {"matrix": [[1.0, 0.5], [0.5, 1.0]]},
         "episode_details": [episode(["before_key", "key_held", "key_held"], [1.0, 0.6, 0.2], [True, True, False])],
     }
-    (run / "option_analysis.json").write_text(json.dumps(analysis))
+    if kept:
+        (run / "option_analysis.json.gz").write_bytes(gzip.compress(json.dumps(analysis).encode()))
+    else:
+        (run / "option_analysis.json").write_text(json.dumps(analysis))
+    (run / "option_analysis.json.bak").write_text("not an analysis")
     out = tmp_path / "boundaries.json"
     assert main([str(tmp_path), "--json", str(out)]) == 0
     (record,) = json.loads(out.read_text())
