@@ -3,7 +3,7 @@
 The faulty run kills, at random times drawn from ``--seed``, remote EnvRunner processes, trial processes
 (Tune's function trainables) and the worker node (``cluster/local.sh kill-worker``, the node started again
 ``--node-down-s`` later as an autoscaler would); ``--faults`` of them in all. Both runs use the same file
-(``tune_configs/fault_injection.yaml``); the table compares every trial's final env steps, final
+(``tune_configs/studies/fault_injection.yaml``); the table compares every trial's final env steps, final
 evaluation return and wall-clock, lists every fault with what it hit, and checks that nothing was lost:
 every trial at its budget, the report complete, each trial's evaluations numbered 1..n with env steps
 strictly rising. Writes ``benchmarks/results/fault_injection.md``.
@@ -235,7 +235,7 @@ def markdown(clean: Run, faulty: Run, budget: int, command: str) -> str:
         "",
         f"    {command}",
         "",
-        f"`tune_configs/fault_injection.yaml` ({len(clean.results)} trials, {budget:,} env steps each, a checkpoint",
+        f"`tune_configs/studies/fault_injection.yaml` ({len(clean.results)} trials, {budget:,} env steps each, a checkpoint",
         "at every evaluation) on `cluster/local.sh`'s two nodes of one CPU each, once without faults and once",
         f"with {len(faulty.faults)} faults. Run {time.strftime('%Y-%m-%d')} on the project's two-core machine.",
         "",
@@ -295,7 +295,7 @@ def markdown(clean: Run, faulty: Run, budget: int, command: str) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--file", type=Path, default=REPO / "tune_configs" / "fault_injection.yaml")
+    parser.add_argument("--file", type=Path, default=REPO / "tune_configs" / "studies" / "fault_injection.yaml")
     parser.add_argument("--faults", type=int, default=12)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--gap-s", type=float, nargs=2, default=(15.0, 45.0), help="seconds between faults")

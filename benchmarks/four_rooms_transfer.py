@@ -1,6 +1,6 @@
 """The Four Rooms transfer study's numbers: episodes to learn and to recover, the figure, where options end.
 
-Reads an experiment of ``tune_configs/study_four_rooms_transfer.yaml`` (``soc-rllib tune``'s directory, or its
+Reads an experiment of ``tune_configs/planned/study_four_rooms_transfer.yaml`` (``soc-rllib tune``'s directory, or its
 kept copy; the maps need the trials' checkpoints) and applies the rule of
 ``benchmarks/results/four_rooms_transfer.md``:
 

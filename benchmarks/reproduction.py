@@ -1,6 +1,6 @@
 """The reproduction's tables: our runs of the thesis's experiments beside its Table 5.6, from committed files.
 
-The experiments are ``tune_configs/reproduction_*.yaml``. ``run`` runs them with the project's Tune
+The experiments are ``tune_configs/reproduction/*.yaml``. ``run`` runs them with the project's Tune
 runner one after another, each resumed where an earlier run left it (or, its Tune storage gone, started
 again with the complete trials already committed carried over) and collected when it ends; ``collect``
 rebuilds each one's report and keeps its small files (report, curves, every trial's ``params.json``
@@ -440,7 +440,7 @@ def run(storage: Path, names: list[str]) -> bool:
     stop, or trials that failed past their retries), so that a rerun resumes it before starting the next.
     """
     for name in names:
-        path = REPO / "tune_configs" / f"{name}.yaml"
+        path = REPO / "tune_configs" / "reproduction" / f"{name}.yaml"
         resume = (storage / name / TUNER_STATE_FILE).exists()
         committed = RESULTS / name
         carry_from = committed if not resume and (committed / SPEC_FILE).is_file() else None

@@ -3,7 +3,7 @@
 Rows: SOC and OC with their defaults (preset ``minigrid-doorkey``) and PPO-LSTM
 with rl-starter-files' MiniGrid settings (``PPO-MiniGrid``), seeds 0, 1, 2. Every
 (row, seed) is an experiment of the project's Tune runner of its own, with the
-protocol of ``tune_configs/time_to_solve.yaml`` (20 evaluation episodes every
+protocol of ``tune_configs/studies/time_to_solve.yaml`` (20 evaluation episodes every
 10,000 env steps, actions sampled as in training), ending at its first evaluation
 at the target (``--target``) or else at its row's budget; they run
 one after another, seed by seed, on this machine. Each finished run goes to
@@ -13,7 +13,7 @@ interrupted one from scratch, so that its seconds start from zero.
 
     python benchmarks/time_to_solve.py              # every row and seed: hours
     python benchmarks/time_to_solve.py --resume     # after an interruption
-    python benchmarks/time_to_solve.py --rows-from tune_configs/levers_doorkey.yaml --rows "SOC preset,SOC replay 64" \\
+    python benchmarks/time_to_solve.py --rows-from tune_configs/studies/levers_doorkey.yaml --rows "SOC preset,SOC replay 64" \\
         --seeds 0,1,2,3,4 --out benchmarks/results/time_to_solve_levers   # another file's rows, this protocol
     python benchmarks/time_to_solve.py --rows SOC,PPO-MiniGrid --seeds 0 --budget-scale 0.01 \\
         --env MiniGrid-Empty-5x5-v0 --eval-interval 1000 --eval-episodes 5 --out /tmp/tts   # a smoke run
@@ -45,7 +45,7 @@ from soc_rllib.experiments.storage import safe_label
 from soc_rllib.experiments.trial_config import build_algorithm_config
 
 REPO = Path(__file__).resolve().parents[1]
-SPEC = REPO / "tune_configs" / "time_to_solve.yaml"
+SPEC = REPO / "tune_configs" / "studies" / "time_to_solve.yaml"
 RESULTS_JSON = "time_to_solve.json"
 RESULTS_MD = "time_to_solve.md"
 ALGORITHM_BUDGETS = {"SOC": 500_000, "OC": 500_000, "PPO-MiniGrid": 300_000}

@@ -3,7 +3,7 @@
 Layout ``two_local``: every trial samples in its own process (``num_env_runners: 0``), two trials at once.
 Layout ``one_remote``: each algorithm's own EnvRunner (one remote EnvRunner, so a trial holds both
 CPUs), one trial at a time. Both run the same cut-down copy of an experiment file (its rows, seeds,
-budget and evaluation; by default ``tune_configs/reproduction_doorkey.yaml``'s SOC and PPO-LSTM rows,
+budget and evaluation; by default ``tune_configs/reproduction/reproduction_doorkey.yaml``'s SOC and PPO-LSTM rows,
 2 seeds, 30k env steps, an evaluation of 20 episodes every 10k), each layout's whole grid timed from
 ``run_experiment``'s call to its return inside one Ray instance, the layouts run in turn ``--repeats`` times
 (this machine's speed drifts between runs). Writes ``benchmarks/results/trial_layout.md``:
@@ -30,7 +30,7 @@ from soc_rllib.experiments import run_experiment
 from soc_rllib.experiments.report import load_experiment
 
 REPO = Path(__file__).resolve().parents[1]
-SPEC = REPO / "tune_configs" / "reproduction_doorkey.yaml"
+SPEC = REPO / "tune_configs" / "reproduction" / "reproduction_doorkey.yaml"
 LAYOUTS = {
     "two_local": {"num_env_runners": 0, "max_concurrent_trials": 2},
     "one_remote": {"max_concurrent_trials": 1},

@@ -179,9 +179,9 @@ def build_parser() -> argparse.ArgumentParser:
         "algorithm", nargs="?", choices=("SOC", "OC"), help="one table; without it, both (docs/settings.md)"
     )
     settings.set_defaults(handler=_settings)
-    schema = commands.add_parser("schema", help="print the JSON Schema of experiment files (tune_configs/*.yaml)")
+    schema = commands.add_parser("schema", help="print the JSON Schema of experiment files (tune_configs/*/*.yaml)")
     schema.set_defaults(handler=_schema)
-    tune = commands.add_parser("tune", help="run an experiment file (tune_configs/*.yaml) with Ray Tune, then report")
+    tune = commands.add_parser("tune", help="run an experiment file (tune_configs/*/*.yaml) with Ray Tune, then report")
     tune.add_argument("file", help="the experiment's YAML file (schema: tune_configs/README.md)")
     tune.add_argument("--smoke", action="store_true", help="a few-minute version: the file's smoke: section")
     tune.add_argument(

@@ -12,7 +12,7 @@ kind: RayJob
 metadata:
   name: soc-rllib-minigrid-table-s3
 spec:
-  entrypoint: soc-rllib tune tune_configs/minigrid_table.yaml --storage s3://BUCKET/soc-rllib
+  entrypoint: soc-rllib tune tune_configs/thesis/minigrid_table.yaml --storage s3://BUCKET/soc-rllib
   shutdownAfterJobFinishes: true
   ttlSecondsAfterFinished: 600
   rayClusterSpec:

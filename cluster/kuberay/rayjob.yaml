@@ -6,7 +6,7 @@ kind: RayJob
 metadata:
   name: soc-rllib-minigrid-table
 spec:
-  entrypoint: soc-rllib tune tune_configs/minigrid_table.yaml --storage /mnt/shared/results
+  entrypoint: soc-rllib tune tune_configs/thesis/minigrid_table.yaml --storage /mnt/shared/results
   shutdownAfterJobFinishes: true
   ttlSecondsAfterFinished: 600
   rayClusterSpec:

@@ -66,7 +66,7 @@ def test_a_run_file_is_the_protocol_cut_to_one_row_and_seed_and_it_validates():
 
 
 def test_another_file_names_its_rows_by_label_and_each_row_takes_its_algorithms_budget():
-    document = yaml.safe_load((time_to_solve.REPO / "tune_configs" / "levers_doorkey.yaml").read_text())
+    document = yaml.safe_load((time_to_solve.REPO / "tune_configs" / "studies" / "levers_doorkey.yaml").read_text())
     rows = time_to_solve.file_rows(document)
     assert rows["SOC replay 64"] == "SOC" and next(iter(rows)) == "SOC preset"
     spec = parse_spec(time_to_solve.run_document(document, "SOC replay 64", 3, 500_000, target=0.8))
@@ -99,7 +99,7 @@ def run(row, seed, points, budget=500_000):
 def test_the_table_gives_mean_and_std_over_the_seeds_that_reached_and_names_the_others():
     results = {
         "protocol": {
-            "spec": "tune_configs/time_to_solve.yaml",
+            "spec": "tune_configs/studies/time_to_solve.yaml",
             "env": "MiniGrid-DoorKey-6x6-v0",
             "target": 0.8,
             "eval_interval_env_steps": 10_000,
@@ -131,8 +131,8 @@ def test_the_table_gives_mean_and_std_over_the_seeds_that_reached_and_names_the_
     assert text.index("## OC") < text.index("## SOC")
     assert "x86_64, 2 cores, torch 2.13.0" in text and "SOC seed 2 2.0, 30 s" in text
     assert "with the rows of" not in text
-    results["protocol"]["rows_from"] = "tune_configs/levers_doorkey.yaml"
-    assert "with the rows of `tune_configs/levers_doorkey.yaml`" in time_to_solve.markdown(results, ["SOC"], [0])
+    results["protocol"]["rows_from"] = "tune_configs/studies/levers_doorkey.yaml"
+    assert "with the rows of `tune_configs/studies/levers_doorkey.yaml`" in time_to_solve.markdown(results, ["SOC"], [0])
 
 
 def test_a_resume_with_another_protocol_is_refused(tmp_path):

@@ -13,7 +13,7 @@ from soc_rllib.experiments import SpecError, load_spec, parse_spec
 from soc_rllib.experiments.trial_config import build_algorithm_config
 
 TUNE_CONFIGS = Path(__file__).parents[2] / "tune_configs"
-THESIS_FILES = sorted(TUNE_CONFIGS.glob("*.yaml"))
+THESIS_FILES = sorted(TUNE_CONFIGS.rglob("*.yaml"))
 
 VALID = {
     "name": "tiny",
@@ -293,6 +293,12 @@ def test_every_thesis_file_is_listed_here():
     assert sorted(path.name for path in THESIS_FILES) == sorted(EXPECTED_TRIALS)
 
 
+def test_experiment_files_are_grouped_by_purpose_with_the_smoke_run_on_top():
+    folders = {path.relative_to(TUNE_CONFIGS).parent.as_posix() for path in THESIS_FILES}
+    assert folders == {".", "thesis", "reproduction", "studies", "planned"}
+    assert [path.name for path in THESIS_FILES if path.parent == TUNE_CONFIGS] == ["smoke.yaml"]
+
+
 @pytest.mark.parametrize("path", THESIS_FILES, ids=lambda path: path.name)
 def test_every_thesis_file_passes_validation(path):
     spec = load_spec(path)
@@ -303,7 +309,7 @@ def test_every_thesis_file_passes_validation(path):
 def test_dry_run_prints_trials_and_budget(capsys):
     from soc_rllib.cli import main
 
-    assert main(["tune", str(TUNE_CONFIGS / "minigrid_table.yaml"), "--dry-run"]) == 0
+    assert main(["tune", str(TUNE_CONFIGS / "thesis" / "minigrid_table.yaml"), "--dry-run"]) == 0
     out = capsys.readouterr().out
     assert "trials: 180 (6 algorithms x 3 environments x 10 seeds)" in out
     assert "90,000,000 in total" in out
