@@ -16,8 +16,6 @@ import argparse
 import math
 from pathlib import Path
 
-import numpy as np
-
 from soc_rllib.experiments.report import METRIC_AUC, METRIC_V, format_mean_std, load_experiment, run_metric, summarise
 from soc_rllib.experiments.report.loading import TrialRun, as_number
 
@@ -39,7 +37,15 @@ def value_at(run: TrialRun, key: str, fraction: float) -> float:
 
 
 def table(reproduction: Path = REPRODUCTION) -> str:
-    columns = ("domain", "row", "seeds", "final V", "AUC", "entropy: first / half / last", "gradient norm: first / half / last")
+    columns = (
+        "domain",
+        "row",
+        "seeds",
+        "final V",
+        "AUC",
+        "entropy: first / half / last",
+        "gradient norm: first / half / last",
+    )
     lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     for name in DOMAINS:
         experiment = load_experiment(reproduction / name)

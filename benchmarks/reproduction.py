@@ -58,7 +58,7 @@ MINIGRID = {
 """The MiniGrid table's experiments and the column (environment label) each one fills."""
 GOAL_COUNTS = (2, 5, 25)
 MOVING_BANDITS_AUTHORS = tuple(f"reproduction_mb_authors_{goals}goals" for goals in GOAL_COUNTS)
-"""Figs 5-6 and 5-7 on the authors' task (issue 24), one experiment per goal count: each has its own budget."""
+"""Figs 5-6 and 5-7 on the authors' task (moving_bandits_study.md), one experiment per goal count: each has its own budget."""
 NO_BOTTLENECK = "SOC top_k=4 (no bottleneck)"
 """The causal row: SOC with every option reading every mechanism (top_k = num_mechanisms)."""
 AUC_VERSUS_GOALS_FIGURE = "moving_bandits_authors_auc.png"
@@ -370,7 +370,7 @@ def results_tables(loaded: dict[str, Loaded | None]) -> str:
             "## SOC against OC",
             "",
             *bandits_and_reacher_tables(loaded),
-            "### Moving Bandits as the authors ran it (Figs 5-6, 5-7; issue 24)",
+            "### Moving Bandits as the authors ran it (Figs 5-6, 5-7; moving_bandits_study.md)",
             "",
             *moving_bandits_authors_tables(loaded),
             "## Figures",

@@ -138,7 +138,9 @@ def table(records: list[dict]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("analyses", nargs="+", type=Path, help="directories holding option analyses (.json or .json.gz)")
+    parser.add_argument(
+        "analyses", nargs="+", type=Path, help="directories holding option analyses (.json or .json.gz)"
+    )
     parser.add_argument("--out", type=Path, help="write the tables (markdown) here as well")
     parser.add_argument("--json", type=Path, help="write every run's numbers here")
     args = parser.parse_args(argv)

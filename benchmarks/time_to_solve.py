@@ -144,7 +144,7 @@ def ended(curve: list[dict[str, float]], budget: int, target: float) -> bool:
 def row_table(runs: list[dict[str, Any]], seeds: list[int], target: float) -> list[str]:
     """The table of one row: a line per seed (reached, not reached within its budget, or not run), the mean over
     the seeds that reached and the median over every run, a run that did not reach counted at its budget (the
-    issue-27 bar compares medians, so that one slow seed does not decide it)."""
+    time-to-solve bar compares medians, so that one slow seed does not decide it)."""
     by_seed = {run["seed"]: run for run in runs}
     lines = [
         (

@@ -129,9 +129,12 @@ def keep_numbers(analysis_dir: str | Path, to: str | Path) -> Path:
     """
     target = Path(to) / KEPT_JSON_FILE
     target.parent.mkdir(parents=True, exist_ok=True)
-    with (Path(analysis_dir) / JSON_FILE).open("rb") as source, target.open("wb") as raw:
-        with gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0) as packed:
-            shutil.copyfileobj(source, packed)
+    with (
+        (Path(analysis_dir) / JSON_FILE).open("rb") as source,
+        target.open("wb") as raw,
+        gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0) as packed,
+    ):
+        shutil.copyfileobj(source, packed)
     return target
 
 

@@ -559,11 +559,11 @@ def test_remote_env_runner_samples_while_the_learner_trains(ray_session):
         algo.stop()
 
 
-def test_the_readme_table_of_departures_matches_the_presets():
-    readme = (Path(__file__).parents[2] / "README.md").read_text()
+def test_the_documented_table_of_departures_matches_the_presets():
+    readme = (Path(__file__).parents[2] / "docs" / "algorithms.md").read_text()
     for key, departure in DEPARTURES.items():
         row = next((line for line in readme.splitlines() if line.startswith(f"| `{key}` |")), None)
-        assert row is not None, f"README lists no row for {key}"
+        assert row is not None, f"docs/algorithms.md lists no row for {key}"
         assert str(departure.value).strip('"') in row, (key, row)
 
 

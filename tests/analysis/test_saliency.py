@@ -1,4 +1,4 @@
-"""Input saliency of the intra-option policy: the gradient mass per part of the observation (issue 24)."""
+"""Input saliency of the intra-option policy: the gradient mass per part of the observation."""
 
 from __future__ import annotations
 

@@ -13,7 +13,13 @@ from soc_rllib.experiments.report.loading import TrialRun
 
 def run_with(values):
     records = tuple({"env_steps": 10 * (i + 1), ENTROPY: value} for i, value in enumerate(values))
-    return TrialRun(trial={}, directory=Path("."), env_steps=np.arange(len(values)), eval_return=np.zeros(len(values)), records=records)
+    return TrialRun(
+        trial={},
+        directory=Path("."),
+        env_steps=np.arange(len(values)),
+        eval_return=np.zeros(len(values)),
+        records=records,
+    )
 
 
 def test_the_first_half_and_last_reports_skip_missing_values():

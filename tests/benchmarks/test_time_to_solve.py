@@ -132,7 +132,9 @@ def test_the_table_gives_mean_and_std_over_the_seeds_that_reached_and_names_the_
     assert "x86_64, 2 cores, torch 2.13.0" in text and "SOC seed 2 2.0, 30 s" in text
     assert "with the rows of" not in text
     results["protocol"]["rows_from"] = "tune_configs/studies/levers_doorkey.yaml"
-    assert "with the rows of `tune_configs/studies/levers_doorkey.yaml`" in time_to_solve.markdown(results, ["SOC"], [0])
+    assert "with the rows of `tune_configs/studies/levers_doorkey.yaml`" in time_to_solve.markdown(
+        results, ["SOC"], [0]
+    )
 
 
 def test_a_resume_with_another_protocol_is_refused(tmp_path):
