@@ -62,7 +62,19 @@ MOVING_BANDITS_AUTHORS = tuple(f"reproduction_mb_authors_{goals}goals" for goals
 NO_BOTTLENECK = "SOC top_k=4 (no bottleneck)"
 """The causal row: SOC with every option reading every mechanism (top_k = num_mechanisms)."""
 AUC_VERSUS_GOALS_FIGURE = "moving_bandits_authors_auc.png"
-EXPERIMENTS = (*MINIGRID, "reproduction_moving_bandits", *MOVING_BANDITS_AUTHORS, "reproduction_reacher")
+SHARING = "reproduction_ablation_sharing"
+"""Fig. 5-9 at reduced scale: SOC and six choices of what its options share, on DoorKey-6x6."""
+SHARING_ROWS = ("SOC", "JointP", "SepV", "SepComm", "JointP+SepV", "SepV+SepComm", "JointP+SepV+SepComm")
+THESIS_FIG_5_9_FROM_THE_BOTTOM = {"SepComm": "lowest", "JointP": "second lowest", "SepV": "third lowest"}
+"""The thesis's ranking of Fig. 5-9 as its text gives it (the figure's values are not printed); the other rows
+rank above these three."""
+EXPERIMENTS = (
+    *MINIGRID,
+    "reproduction_moving_bandits",
+    *MOVING_BANDITS_AUTHORS,
+    "reproduction_reacher",
+    SHARING,
+)
 ROWS = ("A2C", "OC", "A2C-RIM", "SOC", "PPO-LSTM")
 """The MiniGrid table's rows: the thesis's order, then the PPO-LSTM a user would run instead."""
 THESIS_N = 10
@@ -296,6 +308,32 @@ def moving_bandits_authors_tables(loaded: dict[str, Loaded | None]) -> list[str]
     ]
 
 
+def sharing_table(loaded: dict[str, Loaded | None]) -> list[str]:
+    """Fig. 5-9: each sharing row's V and AUC, its AUC against SOC's (Welch), our rank and the thesis's."""
+    experiment = loaded[SHARING]
+    lines = _heading(SHARING, "What options share (Fig. 5-9), DoorKey-6x6", experiment)
+    if experiment is None:
+        return lines
+    environment = "DoorKey-6x6"
+    present = [row for row in SHARING_ROWS if (environment, row, METRIC_AUC) in experiment.rows]
+    mean_auc = {row: experiment.rows[(environment, row, METRIC_AUC)].mean for row in present}
+    ranked = sorted(present, key=lambda row: mean_auc[row])  # lowest first
+    names = ("lowest", "second lowest", "third lowest")
+    lines += [
+        "| row | V (n) | AUC, normalised | AUC, raw | AUC - SOC's (Welch p) | our rank by mean AUC | thesis's rank |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for row in present:
+        _, v_cell, auc, raw = _cells(experiment, environment, row)
+        gap = "—" if row == "SOC" else lead(experiment, environment, row, "SOC", METRIC_AUC)
+        position = ranked.index(row)
+        ours = names[position] if position < len(names) else f"{len(present) - position} of {len(present)} from the top"
+        lines.append(
+            f"| {row} | {v_cell} | {auc} | {raw} | {gap} | {ours} | {THESIS_FIG_5_9_FROM_THE_BOTTOM.get(row, 'above those')} |"
+        )
+    return [*lines, ""]
+
+
 def auc_versus_goals_figure(loaded: dict[str, Loaded | None], path: Path) -> bool:
     """Fig. 5-7's figure: normalised AUC (mean ± std over seeds) against the number of goals; False if no data."""
     series = {}
@@ -373,6 +411,9 @@ def results_tables(loaded: dict[str, Loaded | None]) -> str:
             "### Moving Bandits as the authors ran it (Figs 5-6, 5-7; moving_bandits_study.md)",
             "",
             *moving_bandits_authors_tables(loaded),
+            "## Sharing between options",
+            "",
+            *sharing_table(loaded),
             "## Figures",
             "",
             *figure_list(loaded),

@@ -188,3 +188,36 @@ def test_fig_5_7_gives_socs_lead_over_oc_and_the_causal_row_with_welchs_p(tmp_pa
     assert reproduction.auc_versus_goals_figure(loaded, figure) and figure.stat().st_size > 0
     nothing = {name: None for name in reproduction.MOVING_BANDITS_AUTHORS}
     assert not reproduction.auc_versus_goals_figure(nothing, tmp_path / "none.png")
+
+
+def test_fig_5_9_ranks_the_sharing_rows_by_mean_auc_beside_the_thesiss_ranking():
+    aucs = {
+        "SOC": [0.6, 0.7, 0.8],
+        "JointP": [0.5, 0.6, 0.7],
+        "SepV": [0.65, 0.75, 0.85],
+        "SepComm": [0.1, 0.2, 0.3],
+        "JointP+SepV": [0.72, 0.72, 0.72],
+        "SepV+SepComm": [0.4, 0.5, 0.6],
+        "JointP+SepV+SepComm": [0.9, 0.8, 0.85],
+    }
+    rows, samples = {}, {}
+    for algorithm, values in aucs.items():
+        for metric in reproduction.METRICS:
+            mean, std = float(np.mean(values)), float(np.std(values, ddof=1))
+            rows[("DoorKey-6x6", algorithm, metric)] = reproduction.MetricRow(
+                "DoorKey-6x6", algorithm, metric, mean, std, 3, 3, False
+            )
+            samples[("DoorKey-6x6", algorithm, metric)] = values
+    experiment = reproduction.Loaded(
+        reproduction.SHARING, rows, samples, 250000.0, "sampled", [0, 1, 2], 21, 21, 0.0, [], []
+    )
+    lines = reproduction.sharing_table({reproduction.SHARING: experiment})
+    by_row = {line.split(" | ")[0].lstrip("| "): line for line in lines if line.startswith("| ") and "---" not in line}
+    assert by_row["SepComm"].endswith(
+        f"| {-0.50:+.2f} (p={welch_p_value(aucs['SepComm'], aucs['SOC']):.2f}) | lowest | lowest |"
+    )
+    assert "| second lowest | above those |" in by_row["SepV+SepComm"]
+    assert "| third lowest | second lowest |" in by_row["JointP"]
+    assert "| — | 4 of 7 from the top | above those |" in by_row["SOC"], "no test of SOC against itself"
+    assert "| 1 of 7 from the top |" in by_row["JointP+SepV+SepComm"]
+    assert reproduction.sharing_table({reproduction.SHARING: None})[-2].endswith("not run yet.")

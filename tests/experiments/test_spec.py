@@ -255,6 +255,7 @@ EXPECTED_TRIALS = {
     "reproduction_mb_authors_5goals.yaml": 3 * 1 * 5,
     "reproduction_mb_authors_25goals.yaml": 3 * 1 * 5,
     "reproduction_reacher.yaml": 2 * 1 * 3,
+    "reproduction_ablation_sharing.yaml": 7 * 1 * 3,
     "study_mb_variant.yaml": 2 * 3 * 2,
     "study_mb_screen.yaml": 5 * 1 * 2,
     "study_mb_screen_capacity.yaml": 3 * 1 * 2,
