@@ -70,9 +70,11 @@ def main(argv: list[str] | None = None) -> int:
         compiled.stop()
 
     lines = [
-        f"`python benchmarks/compiled_forward.py --chunks {args.chunks} --updates {args.updates}` "
-        f"({platform.machine()}, torch {torch.__version__}, one torch thread; {args.preset} on {args.env}). "
-        f"Compiling and the first 10 updates: {compile_s:.1f} s.",
+        (
+            f"`python benchmarks/compiled_forward.py --chunks {args.chunks} --updates {args.updates}` "
+            f"({platform.machine()}, torch {torch.__version__}, one torch thread; {args.preset} on {args.env}). "
+            f"Compiling and the first 10 updates: {compile_s:.1f} s."
+        ),
         "",
         "| chunk | eager, ms per update | compiled, ms per update | eager / compiled |",
         "|---|---|---|---|",
