@@ -9,6 +9,7 @@ from soc_rllib import envs  # noqa: F401  (registers the environment names)
 from soc_rllib.algorithms.a2c import A2C, A2CConfig
 from soc_rllib.algorithms.oc import OC, OCConfig
 from soc_rllib.algorithms.ppo_lstm import PPOLSTMConfig, PPOLSTMMiniGridConfig
+from soc_rllib.algorithms.rllib_sac import RLlibSACConfig
 from soc_rllib.algorithms.sac_recurrent import SACRecurrent, SACRecurrentConfig
 from soc_rllib.algorithms.soc import SOC, SOCConfig
 
@@ -21,6 +22,7 @@ __all__ = [
     "OCConfig",
     "PPOLSTMConfig",
     "PPOLSTMMiniGridConfig",
+    "RLlibSACConfig",
     "SACRecurrent",
     "SACRecurrentConfig",
     "SOCConfig",

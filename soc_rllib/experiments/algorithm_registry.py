@@ -9,6 +9,7 @@ from typing import Any
 from soc_rllib.algorithms.a2c.a2c import A2CConfig
 from soc_rllib.algorithms.oc.oc import OCConfig
 from soc_rllib.algorithms.ppo_lstm.ppo_lstm import PPOLSTMConfig, PPOLSTMMiniGridConfig
+from soc_rllib.algorithms.rllib_sac.rllib_sac import RLlibSACConfig
 from soc_rllib.algorithms.sac_recurrent.sac_recurrent import SACRecurrentConfig
 from soc_rllib.algorithms.soc.soc import SOCConfig
 
@@ -20,6 +21,7 @@ ALGORITHMS: Mapping[str, tuple[type, dict[str, Any]]] = {
     "SAC": (SACRecurrentConfig, {}),
     "PPO": (PPOLSTMConfig, {}),
     "PPO-MiniGrid": (PPOLSTMMiniGridConfig, {}),
+    "RLlib-SAC": (RLlibSACConfig, {}),
 }
 """Each name's config class and the settings that make the row (A2C and A2C-RIM differ in their core)."""
 

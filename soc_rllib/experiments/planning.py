@@ -49,8 +49,10 @@ THROUGHPUT_ROW: Mapping[str, str] = {
     "SAC": "OC",
     "PPO": "PPO-LSTM",
     "PPO-MiniGrid": "PPO-LSTM-MiniGrid",
+    "RLlib-SAC": None,
 }
-"""The measured row each algorithm name of an experiment file is estimated with."""
+"""The measured row each algorithm name of an experiment file is estimated with (None: not measured there, so
+an experiment that runs it gets no estimate)."""
 
 
 PRESET_KEYS = tuple(sorted({key for name in PRESETS for key in preset(name)} - {"env"}))
@@ -79,6 +81,11 @@ def trials_at_once(spec: ExperimentSpec, cpus: int) -> tuple[int, float]:
     per_trial = max(trial_cpus(spec, trial) for trial in spec.trials)
     fit = int(cpus // per_trial) if per_trial else spec.num_trials
     return min(fit, spec.num_trials, spec.max_concurrent_trials or spec.num_trials), per_trial
+
+
+def unmeasured(spec: ExperimentSpec) -> list[str]:
+    """The spec's algorithm names that ``THROUGHPUT_SOURCE`` has no row for: no estimate covers them."""
+    return [name for name in dict.fromkeys(t.algorithm_name for t in spec.trials) if THROUGHPUT_ROW[name] is None]
 
 
 def trial_env_steps_per_s(spec: ExperimentSpec, trial: Trial) -> float:
@@ -115,6 +122,8 @@ def estimate_left(
     at_once, per_trial = trials_at_once(spec, cpus or os.cpu_count() or 1)
     if not at_once:
         return "no estimate of what is left (a trial does not fit this machine)"
+    if unmeasured(spec):
+        return f"no estimate of what is left ({', '.join(unmeasured(spec))}: no measured speed)"
     left = [trial for trial in spec.trials if trial.trial_key not in carried_keys] if spec.search is None else None
     if left == [] or samples_left == 0:
         return "nothing left to train"
@@ -228,7 +237,11 @@ def plan(spec: ExperimentSpec, cpus: int | None = None) -> str:
     unpreset = settings_without_preset(spec)
     if unpreset:
         lines += ["  without a preset, the library's defaults (and the file's training settings):", *unpreset]
-    if at_once:
+    if at_once and unmeasured(spec):
+        lines.append(
+            f"  estimated wall-clock: none: {THROUGHPUT_SOURCE} has no measured speed for {', '.join(unmeasured(spec))}"
+        )
+    elif at_once:
         rates = ", ".join(
             f"{name} {MEASURED_ENV_STEPS_PER_S[THROUGHPUT_ROW[name]]:g}"
             for name in dict.fromkeys(trial.algorithm_name for trial in spec.trials)

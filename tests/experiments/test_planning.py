@@ -101,7 +101,18 @@ def test_the_throughput_table_is_the_measured_file():
     assert {row: measured[row] for row in MEASURED_ENV_STEPS_PER_S} == MEASURED_ENV_STEPS_PER_S
     assert f"Off-policy rows: replay ratio {MEASURED_REPLAY_RATIO} trained transitions per env step" in text
     assert set(THROUGHPUT_ROW) == set(ALGORITHMS)
-    assert set(THROUGHPUT_ROW.values()) <= set(MEASURED_ENV_STEPS_PER_S)
+    assert set(THROUGHPUT_ROW.values()) - {None} <= set(MEASURED_ENV_STEPS_PER_S)
+
+
+def test_an_algorithm_without_a_measured_speed_gets_no_estimate_but_the_plan_still_prints():
+    planned = spec(algorithms=["SOC", "RLlib-SAC"], environments=["Pendulum-v1"])
+    text = plan(planned, cpus=2)
+    assert "trials: 6 (2 algorithms x 1 environments x 3 seeds)" in text
+    assert f"estimated wall-clock: none: {THROUGHPUT_SOURCE} has no measured speed for RLlib-SAC" in text
+    soc_trials = {trial.trial_key for trial in planned.trials if trial.algorithm_name == "SOC"}
+    assert (
+        estimate_left(planned, soc_trials, None, cpus=2) == "no estimate of what is left (RLlib-SAC: no measured speed)"
+    )
 
 
 @pytest.mark.parametrize(("seconds", "text"), [(42.4, "42 s"), (1000, "17 min"), (11_100, "3 h 05 min")])
