@@ -58,7 +58,8 @@ MINIGRID = {
 """The MiniGrid table's experiments and the column (environment label) each one fills."""
 GOAL_COUNTS = (2, 5, 25)
 MOVING_BANDITS_AUTHORS = tuple(f"reproduction_mb_authors_{goals}goals" for goals in GOAL_COUNTS)
-"""Figs 5-6 and 5-7 on the authors' task (moving_bandits_study.md), one experiment per goal count: each has its own budget."""
+"""Figs 5-6 and 5-7 on the authors' task (moving_bandits_study.md), one experiment per goal count: each has its
+own budget."""
 NO_BOTTLENECK = "SOC top_k=4 (no bottleneck)"
 """The causal row: SOC with every option reading every mechanism (top_k = num_mechanisms)."""
 AUC_VERSUS_GOALS_FIGURE = "moving_bandits_authors_auc.png"
@@ -328,9 +329,8 @@ def sharing_table(loaded: dict[str, Loaded | None]) -> list[str]:
         gap = "—" if row == "SOC" else lead(experiment, environment, row, "SOC", METRIC_AUC)
         position = ranked.index(row)
         ours = names[position] if position < len(names) else f"{len(present) - position} of {len(present)} from the top"
-        lines.append(
-            f"| {row} | {v_cell} | {auc} | {raw} | {gap} | {ours} | {THESIS_FIG_5_9_FROM_THE_BOTTOM.get(row, 'above those')} |"
-        )
+        thesis = THESIS_FIG_5_9_FROM_THE_BOTTOM.get(row, "above those")
+        lines.append(f"| {row} | {v_cell} | {auc} | {raw} | {gap} | {ours} | {thesis} |")
     return [*lines, ""]
 
 

@@ -131,9 +131,9 @@ DOMAIN_TUNED = MappingProxyType(
             {
                 "replay_ratio": Tuned(
                     64.0,
-                    "the DoorKey search's confirmation on DoorKey-6x6 (search_doorkey.md, fourth and fifth pieces): at 64 SOC "
-                    "reached eval 0.8 first on all 4 seeds run to the end, at 141k-201k env steps against 180k-460k "
-                    "at 32, which meets the rule fixed before the first run; OC takes it too, so that OC stays SOC "
+                    "the DoorKey search's confirmation on DoorKey-6x6 (search_doorkey.md, fourth and fifth pieces): "
+                    "at 64 SOC reached eval 0.8 first on all 4 seeds run to the end, at 141k-201k env steps against "
+                    "180k-460k at 32, which meets the rule fixed before the first run; OC takes it too, so that OC stays SOC "
                     "without state abstraction",
                 ),
             }

@@ -122,8 +122,9 @@ def estimate_left(
     at_once, per_trial = trials_at_once(spec, cpus or os.cpu_count() or 1)
     if not at_once:
         return "no estimate of what is left (a trial does not fit this machine)"
-    if unmeasured(spec):
-        return f"no estimate of what is left ({', '.join(unmeasured(spec))}: no measured speed)"
+    missing = unmeasured(spec)
+    if missing:
+        return f"no estimate of what is left ({', '.join(missing)}: no measured speed)"
     left = [trial for trial in spec.trials if trial.trial_key not in carried_keys] if spec.search is None else None
     if left == [] or samples_left == 0:
         return "nothing left to train"
@@ -237,9 +238,10 @@ def plan(spec: ExperimentSpec, cpus: int | None = None) -> str:
     unpreset = settings_without_preset(spec)
     if unpreset:
         lines += ["  without a preset, the library's defaults (and the file's training settings):", *unpreset]
-    if at_once and unmeasured(spec):
+    missing = unmeasured(spec)
+    if at_once and missing:
         lines.append(
-            f"  estimated wall-clock: none: {THROUGHPUT_SOURCE} has no measured speed for {', '.join(unmeasured(spec))}"
+            f"  estimated wall-clock: none: {THROUGHPUT_SOURCE} has no measured speed for {', '.join(missing)}"
         )
     elif at_once:
         rates = ", ".join(

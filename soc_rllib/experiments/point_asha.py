@@ -2,7 +2,8 @@
 
 Tune's ``ASHAScheduler`` ranks every trial alone. A search repeats each point over the file's seeds, so ASHA
 stops one seed of a point at a rung while another seed of it goes on, and the point's objective, the mean over
-its seeds, then mixes budgets (the DoorKey search, search_doorkey.md: the preset's point had one seed stopped at 100k and one run to 300k).
+its seeds, then mixes budgets (the DoorKey search, search_doorkey.md: the preset's point had one seed stopped at
+100k and one run to 300k).
 ``PointASHA`` keeps ASHA's rungs and cutoff but records a point at a rung only when every seed of it has
 reached the rung; the mean of their objectives there is compared with the earlier points' means at that rung,
 and a point below the cutoff has every seed still running stopped. A seed that reaches a rung before the
