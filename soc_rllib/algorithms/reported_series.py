@@ -23,3 +23,5 @@ class ReportedSeries:
     """The option statistics its EnvRunners log under ``options``."""
     replay_buffer: bool = False
     """Whether it reports its replay buffer's size (the off-policy algorithms)."""
+    algorithm_metrics: tuple[str, ...] = ()
+    """Top-level values its ``training_step`` logs (the last one at each report)."""

@@ -172,6 +172,7 @@ def trial_keys(config: AlgorithmConfig) -> tuple[str, ...]:
         EVALUATION_S,
         *(LEARNER_PREFIX + name for name in learner_metrics(config)),
         *(OPTIONS_PREFIX + name for name in option_metrics(config)),
+        *reported_series(config).algorithm_metrics,
         EVALUATIONS,
         TRIAL_KEY,
         NODE_ID,
@@ -185,6 +186,7 @@ class IntervalMetrics:
     def __init__(self, config: AlgorithmConfig) -> None:
         self._learner = learner_metrics(config)
         self._options = option_metrics(config)
+        self._algorithm = reported_series(config).algorithm_metrics
         self._sums: dict[str, float] = {}
         self._weights: dict[str, float] = {}
         self._train_s = 0.0
@@ -245,6 +247,7 @@ class IntervalMetrics:
             TRAIN_RETURN: finite_or_nan(last[ENV_RUNNER_RESULTS].get(EPISODE_RETURN_MEAN)),
             ENV_STEPS_PER_S: self._sampled / self._train_s if self._train_s > 0 else math.nan,
             **means,
+            **{name: finite_or_nan(last.get(name)) for name in self._algorithm},
         }
 
 

@@ -67,6 +67,8 @@ OPTION_STATE_INFORMATION = "option_state_information"
 # Keys of the Algorithm's results.
 NUM_TRANSITIONS_TRAINED_LIFETIME = "num_transitions_trained_lifetime"
 REPLAY_RATIO = "replay_ratio"
+REWARD_SCALE = "reward_scale"
+"""With ``normalize_rewards``: what the replayed rewards were divided by in the last updates."""
 OPTION_STATS = "options"
 """The option usage, duration and termination statistics of the training episodes, under these names:"""
 OPTION_MEAN_DURATION = "mean_duration_steps"

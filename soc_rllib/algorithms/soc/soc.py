@@ -30,6 +30,7 @@ from ray.rllib.algorithms.algorithm_config import AlgorithmConfig, NotProvided
 from ray.rllib.connectors.connector_v2 import ConnectorV2
 from ray.rllib.connectors.learner import LearnerConnectorPipeline
 from ray.rllib.core import COMPONENT_LEARNER, COMPONENT_RL_MODULE, DEFAULT_MODULE_ID
+from ray.rllib.core.columns import Columns
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 from ray.rllib.execution.rollout_ops import synchronous_parallel_sample
 from ray.rllib.policy.sample_batch import MultiAgentBatch, SampleBatch
@@ -67,10 +68,12 @@ from soc_rllib.algorithms.soc.columns import (
     OPTION_STATE_INFORMATION,
     OPTION_STATS,
     REPLAY_RATIO,
+    REWARD_SCALE,
     SEQUENCE_LENGTHS,
     active_mechanism_metric,
 )
 from soc_rllib.algorithms.soc.option_counts import OptionCounts, option_metric_names
+from soc_rllib.algorithms.soc.return_scale import ReturnScale
 from soc_rllib.algorithms.soc.sequence_replay import SequenceEpisodeReplayBuffer
 from soc_rllib.algorithms.validation import (
     check_bool,
@@ -204,6 +207,8 @@ class SOCConfig(FlattenObservationsMixin, AlgorithmConfig):
         self.option_value = library_default("option_value")
         self.td_lambda = library_default("td_lambda")
         self.other_options_weight = 0.0
+        # The thesis trains on the env's own rewards.
+        self.normalize_rewards = False
         self.grad_clip = 10.0
         self.grad_clip_by = "global_norm"
         # Policy over options.
@@ -285,6 +290,7 @@ class SOCConfig(FlattenObservationsMixin, AlgorithmConfig):
         option_value: str = NotProvided,
         td_lambda: float = NotProvided,
         other_options_weight: float = NotProvided,
+        normalize_rewards: bool = NotProvided,
         option_selection: str = NotProvided,
         option_epsilon: float = NotProvided,
         option_temperature: float = NotProvided,
@@ -389,6 +395,12 @@ class SOCConfig(FlattenObservationsMixin, AlgorithmConfig):
                 read one recurrent state; for SOC an approximation, as another option's head
                 reads the state the option in use's mechanisms made. On OC with the DoorKey
                 preset, weights 0.5 and 1 lowered AUC on DoorKey-5x5 (soc_speed.md).
+            normalize_rewards: False (thesis) trains on the env's rewards; True divides every
+                replayed reward by the running standard deviation of the env's discounted
+                returns (``return_scale.ReturnScale``), so that alpha and the termination margin
+                act at about the same strength whatever the rewards' scale (not in the thesis).
+                The replay buffer, the evaluation and every reported return keep the env's own
+                rewards; trials report the divisor as ``reward_scale``.
             option_selection: "epsilon_greedy" (thesis) or "boltzmann".
             option_epsilon: epsilon of the epsilon-greedy policy over options.
             option_temperature: temperature of the Boltzmann policy over options.
@@ -574,6 +586,7 @@ class SOCConfig(FlattenObservationsMixin, AlgorithmConfig):
             )
         check_bool(self, "store_buffer_in_checkpoints")
         check_bool(self, "option_diversity_centred")
+        check_bool(self, "normalize_rewards")
         check_bool(self, "interest_functions")
         if self.interest_functions and self.num_options < 2:
             fail(self, "interest_functions choose between options and need num_options >= 2")
@@ -675,7 +688,11 @@ class SOCConfig(FlattenObservationsMixin, AlgorithmConfig):
             names += [INTEREST_LOSS, MEAN_INTEREST]
             optimizers.append(soc_learner.INTEREST_COMPONENT)
         return ReportedSeries(
-            tuple(names), tuple(optimizers), option_metric_names(self.num_options), replay_buffer=True
+            tuple(names),
+            tuple(optimizers),
+            option_metric_names(self.num_options),
+            replay_buffer=True,
+            algorithm_metrics=(REWARD_SCALE,) if self.normalize_rewards else (),
         )
 
     @override(AlgorithmConfig)
@@ -734,6 +751,7 @@ class SOC(Algorithm):
         self._network_resets = 0
         self._option_counts_iteration = -1
         self._option_counts = OptionCounts.zeros(config.num_options)
+        self._return_scale = ReturnScale(config.gamma) if config.normalize_rewards else None
         # Sequences that start an episode start from the module's initial state.
         results = self.learner_group.foreach_learner(
             lambda learner: convert_to_numpy(learner.module[DEFAULT_MODULE_ID].get_initial_state())
@@ -758,6 +776,8 @@ class SOC(Algorithm):
                 "updates_owed": self._updates_owed,
                 "network_resets": self._network_resets,
             }
+            if self._return_scale is not None:
+                state[COUNTERS_STATE]["return_scale"] = self._return_scale.get_state()
         if self.config.store_buffer_in_checkpoints and self._check_component(
             REPLAY_BUFFER_STATE, components, not_components
         ):
@@ -771,6 +791,8 @@ class SOC(Algorithm):
             self._transitions_trained = state[COUNTERS_STATE]["transitions_trained"]
             self._updates_owed = state[COUNTERS_STATE]["updates_owed"]
             self._network_resets = state[COUNTERS_STATE].get("network_resets", 0)
+            if self._return_scale is not None and "return_scale" in state[COUNTERS_STATE]:
+                self._return_scale.set_state(state[COUNTERS_STATE]["return_scale"])
         if REPLAY_BUFFER_STATE in state:
             self.local_replay_buffer.set_state(state[REPLAY_BUFFER_STATE])
 
@@ -787,6 +809,8 @@ class SOC(Algorithm):
         self.metrics.log_value((REPLAY_BUFFER_RESULTS, NUM_ENV_STEPS_STORED), buffer.get_num_timesteps(), window=1)
         self.metrics.log_value((REPLAY_BUFFER_RESULTS, NUM_EPISODES_STORED), buffer.get_num_episodes(), window=1)
         self._log_option_statistics(episodes)
+        if self._return_scale is not None:
+            self._return_scale.update(episodes)
 
         sampled_lifetime = self.metrics.peek((ENV_RUNNER_RESULTS, NUM_ENV_STEPS_SAMPLED_LIFETIME), default=0)
         if sampled_lifetime < self.config.num_steps_sampled_before_learning_starts:
@@ -798,6 +822,7 @@ class SOC(Algorithm):
         self._updates_owed += sum(len(e) for e in episodes) * self.config.replay_ratio / transitions_per_update
         num_updates = int(self._updates_owed)
         self._updates_owed -= num_updates
+        reward_scale = 1.0 if self._return_scale is None else self._return_scale.scale
         for update in range(num_updates):
             with self.metrics.log_time((TIMERS, REPLAY_BUFFER_SAMPLE_TIMER)):
                 sequences = self.local_replay_buffer.sample_sequences(
@@ -806,6 +831,8 @@ class SOC(Algorithm):
                     burn_in_length=self.config.burn_in_length,
                     initial_state=self._initial_state,
                 )
+            if self._return_scale is not None:
+                sequences[Columns.REWARDS] = sequences[Columns.REWARDS] / np.float32(reward_scale)
             # The Learner's metrics are reduced after the last update only: a reduce and its aggregation cost
             # about 3 ms, 5% of an update. Sums still add up over the updates; window-1 values are the last's.
             last = update == num_updates - 1
@@ -821,6 +848,8 @@ class SOC(Algorithm):
 
         self.metrics.log_value(NUM_TRANSITIONS_TRAINED_LIFETIME, self._transitions_trained, window=1)
         self.metrics.log_value(REPLAY_RATIO, self._transitions_trained / max(sampled_lifetime, 1), window=1)
+        if self._return_scale is not None:
+            self.metrics.log_value(REWARD_SCALE, reward_scale, window=1)
         if num_updates or reset:
             with self.metrics.log_time((TIMERS, SYNCH_WORKER_WEIGHTS_TIMER)):
                 self.env_runner_group.sync_weights(from_worker_or_learner_group=self.learner_group, inference_only=True)
