@@ -24,7 +24,12 @@ from soc_rllib.algorithms.soc.columns import (
     TARGET_CRITIC_HIDDEN,
     TERMINATION_LOSS,
 )
-from soc_rllib.algorithms.soc.soc_learner import configured_state_value, every_option_core_terms, soc_loss_terms
+from soc_rllib.algorithms.soc.soc_learner import (
+    CoreValues,
+    configured_state_value,
+    every_option_core_terms,
+    soc_loss_terms,
+)
 
 CORE_LOSSES = (INTER_Q_LOSS, INTRA_Q_LOSS, POLICY_LOSS, TERMINATION_LOSS)
 
@@ -37,11 +42,7 @@ def every_option_terms_with_weight(module, config, batch, weight: float) -> dict
     q_psi = module.critics.inter_q(fwd_out[CRITIC_HIDDEN])
     with torch.no_grad():
         q_psi_next_target = module.target_critics.inter_q(fwd_out[TARGET_CRITIC_HIDDEN][:, :, 1:]).min(dim=0).values
-    return every_option_core_terms(
-        module,
-        config,
-        batch,
-        fwd_out,
+    values = CoreValues(
         q_psi,
         q_psi[:, :, 1:].min(dim=0).values.detach(),
         q_psi_next_target,
@@ -50,6 +51,7 @@ def every_option_terms_with_weight(module, config, batch, weight: float) -> dict
         batch[Columns.REWARDS],
         None,
     )
+    return every_option_core_terms(module, config, batch, fwd_out, values)
 
 
 @pytest.mark.parametrize("td_lambda", [0.0, 0.9])

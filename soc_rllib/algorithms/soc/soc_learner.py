@@ -249,20 +249,21 @@ def continuous_policy_terms_every_option(
     )
 
 
-def in_use_option_core_terms(
-    module,
-    config,
-    batch,
-    fwd_out,
-    q_psi,
-    q_psi_next_online,
-    q_psi_next_target,
-    alpha_per_option,
-    margin,
-    rewards,
-    interest_next,
-) -> dict[str, torch.Tensor]:
+class CoreValues(NamedTuple):
+    """What both core-loss functions read beside the batch: values, temperatures, margins, rewards."""
+
+    q_psi: torch.Tensor  # online inter-option twins at s_t and s_{t+1}, [2, N, T+1, O]
+    q_psi_next_online: torch.Tensor  # their min at s_{t+1}, detached, [N, T, O]
+    q_psi_next_target: torch.Tensor  # the target twins' min at s_{t+1}, [N, T, O]
+    alpha_per_option: torch.Tensor  # [O], detached
+    margin: torch.Tensor  # xi per option, [O], detached
+    rewards: torch.Tensor  # the critics' rewards (a diversity bonus added), [N, T]
+    interest_next: torch.Tensor | None  # I(s_{t+1}, .) with interest functions, else None
+
+
+def in_use_option_core_terms(module, config, batch, fwd_out, values: CoreValues) -> dict[str, torch.Tensor]:
     """The critics', the policy's and beta's losses of the option in use at each step (thesis Algorithm 1)."""
+    q_psi, q_psi_next_online, q_psi_next_target, alpha_per_option, margin, rewards, interest_next = values
     mask, options = batch[LOSS_MASK], batch[OPTIONS]
     alpha = alpha_per_option[options.long()]  # [N, T]
     q_psi_taken = gather_last(q_psi[:, :, :-1], options)  # [2, N, T]
@@ -294,19 +295,7 @@ def in_use_option_core_terms(
     }
 
 
-def every_option_core_terms(
-    module,
-    config,
-    batch,
-    fwd_out,
-    q_psi,
-    q_psi_next_online,
-    q_psi_next_target,
-    alpha_per_option,
-    margin,
-    rewards,
-    interest_next,
-) -> dict[str, torch.Tensor]:
+def every_option_core_terms(module, config, batch, fwd_out, values: CoreValues) -> dict[str, torch.Tensor]:
     """The same losses for every option at every replayed step, the others weighted ``other_options_weight``.
 
     Intra-option learning (Sutton, Precup and Singh 1999): Q_phi(s, omega, a) is the value of the action
@@ -317,6 +306,7 @@ def every_option_core_terms(
     state the option in use made (``OptionPolicy.unroll_every_head``). Returned tensors other than the losses
     are the option in use's, for the metrics.
     """
+    q_psi, q_psi_next_online, q_psi_next_target, alpha_per_option, margin, rewards, interest_next = values
     mask, options = batch[LOSS_MASK], batch[OPTIONS]
     weights = in_use_option_weights(options, module.num_options, config.other_options_weight).to(rewards.dtype)
     policy_terms = discrete_policy_terms_every_option if module.discrete else continuous_policy_terms_every_option
@@ -413,13 +403,15 @@ def soc_loss_terms(module, config, batch: dict[str, Any], fwd_out: dict[str, tor
             config,
             batch,
             fwd_out,
-            q_psi,
-            q_psi_next_online,
-            q_psi_next_target,
-            alpha_per_option.detach(),
-            margin_per_option.detach(),
-            rewards,
-            interest_next,
+            CoreValues(
+                q_psi,
+                q_psi_next_online,
+                q_psi_next_target,
+                alpha_per_option.detach(),
+                margin_per_option.detach(),
+                rewards,
+                interest_next,
+            ),
         ),
         "alpha_per_option": alpha_per_option.detach(),
         "margin_per_option": margin_per_option.detach(),
