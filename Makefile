@@ -11,10 +11,12 @@ STAMP := $(VENV)/.installed
 
 install: $(STAMP)
 
+# --no-compile: Python writes the .pyc of the modules a run imports when it first imports them; compiling every
+# file of Ray and torch at install time took about 35 of a fresh install's 95 s here.
 $(STAMP): pyproject.toml
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
-	$(VENV)/bin/python -m pip install --quiet $(TORCH)
-	$(VENV)/bin/python -m pip install --quiet -e ".[test]"
+	$(VENV)/bin/python -m pip install --quiet --no-compile $(TORCH)
+	$(VENV)/bin/python -m pip install --quiet --no-compile -e ".[test]"
 	touch $@
 
 # The two-core smoke experiment; each run gets its own experiment directory under results/.
