@@ -3,7 +3,7 @@
 ``benchmarks.reward_scale:ScaledCartPole`` is an entry point an experiment file names with
 ``env_config: {scale: 100}``; the episode's dynamics, length and termination are CartPole-v1's, only each
 step's reward (1) becomes ``scale``. Ray's workers import it from the driver's working directory, the
-repository's root (``soc-rllib tune`` is run from there). Used by ``tune_configs/planned/study_reward_scale.yaml``
+repository's root (``soc-rllib tune`` is run from there). Used by ``tune_configs/studies/study_reward_scale.yaml``
 (``benchmarks/results/cartpole.md``).
 """
 
