@@ -29,14 +29,19 @@ class RecurrentCriticEnsemble(nn.Module):
     """Twin inter-option and twin intra-option Q networks on two LSTM trunks (one per twin)."""
 
     def __init__(
-        self, observation_space: gym.Space, action_space: gym.Space, num_options: int, hidden_size: int
+        self,
+        observation_space: gym.Space,
+        action_space: gym.Space,
+        num_options: int,
+        hidden_size: int,
+        fused_lstm: bool = False,
     ) -> None:
         super().__init__()
         self.num_options = num_options
         self.hidden_size = hidden_size
         self.discrete = isinstance(action_space, gym.spaces.Discrete)
         self.encoder = make_encoder(observation_space, hidden_size, members=NUM_TWINS)
-        self.lstm = GroupLSTMCell(NUM_TWINS, self.encoder.output_size, hidden_size)
+        self.lstm = GroupLSTMCell(NUM_TWINS, self.encoder.output_size, hidden_size, fused=fused_lstm)
         self.inter_head = GroupLinear(2, hidden_size, num_options)
         if self.discrete:
             self.num_actions = int(action_space.n)

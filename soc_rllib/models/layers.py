@@ -170,9 +170,16 @@ class GroupLSTMCell(nn.Module):
     ``h`` and ``c`` stay distinct and the initial state is zeros (the nearest public
     code overwrote ``c`` with ``h`` and drew random initial states).
     Input ``[B, K, in]``, state ``(h, c)`` each ``[B, K, H]``.
+
+    ``fused=True`` runs :meth:`unroll` as one ``torch.lstm`` call (oneDNN's fused LSTM on CPU) with the
+    groups as one block-diagonal LSTM, instead of a loop of small ops per step: the same function, computed
+    in another order, so equal to float rounding, not bit for bit (``benchmarks/results/soc_speed.md``).
     """
 
-    def __init__(self, num_mechanisms: int, input_size: int, hidden_size: int) -> None:
+    # Rows of torch's gate order (i, f, g, o) in this cell's (i, f, o, g).
+    TORCH_GATE_ORDER = (0, 1, 3, 2)
+
+    def __init__(self, num_mechanisms: int, input_size: int, hidden_size: int, fused: bool = False) -> None:
         super().__init__()
         check_positive("num_mechanisms", num_mechanisms)
         check_positive("input_size", input_size)
@@ -180,6 +187,7 @@ class GroupLSTMCell(nn.Module):
         self.num_mechanisms = num_mechanisms
         self.input_size = input_size
         self.hidden_size = hidden_size
+        self.fused = bool(fused)
         self.weight_ih = nn.Parameter(torch.empty(num_mechanisms, input_size, 4 * hidden_size))
         self.weight_hh = nn.Parameter(torch.empty(num_mechanisms, hidden_size, 4 * hidden_size))
         self.bias = nn.Parameter(torch.empty(num_mechanisms, 4 * hidden_size))
@@ -221,6 +229,8 @@ class GroupLSTMCell(nn.Module):
         the final ``(h, c)``, each ``[N, K, H]``. The input gates of all steps are one
         op; only the recurrence loops over T.
         """
+        if self.fused:
+            return self._fused_unroll(x, state)
         k, n, steps, _ = x.shape
         gates = self.input_gates(x.reshape(k, n * steps, -1)).view(k, n, steps, -1)
         h, c = state[0].transpose(0, 1), state[1].transpose(0, 1)
@@ -231,8 +241,34 @@ class GroupLSTMCell(nn.Module):
             hidden.append(h)
         return torch.stack(hidden, dim=2), (h.transpose(0, 1), c.transpose(0, 1))
 
+    def _fused_unroll(self, x: torch.Tensor, state: LSTMState) -> tuple[torch.Tensor, LSTMState]:
+        """:meth:`unroll` by ``torch.lstm``: group k's units are units ``k*H .. (k+1)*H - 1`` of one LSTM."""
+        k, n, steps, inputs = x.shape
+        hs = self.hidden_size
+        order = list(self.TORCH_GATE_ORDER)
+        w_ih = self.weight_ih.view(k, inputs, 4, hs)[:, :, order]  # [K, in, gate, H]
+        w_hh = self.weight_hh.view(k, hs, 4, hs)[:, :, order]
+        bias = self.bias.view(k, 4, hs)[:, order].transpose(0, 1).reshape(-1)  # [gate, K, H] flattened
+        if k == 1:
+            w_ih_rows = w_ih[0].permute(1, 2, 0).reshape(4 * hs, inputs)
+            w_hh_rows = w_hh[0].permute(1, 2, 0).reshape(4 * hs, hs)
+        else:  # block-diagonal: row (gate, k, unit) reads only group k's inputs and hidden state
+            eye = torch.eye(k, dtype=x.dtype, device=x.device)
+            w_ih_rows = torch.einsum("kmgj,kl->gkjlm", w_ih, eye).reshape(4 * k * hs, k * inputs)
+            w_hh_rows = torch.einsum("kmgj,kl->gkjlm", w_hh, eye).reshape(4 * k * hs, k * hs)
+        params = [w_ih_rows, w_hh_rows, bias, torch.zeros_like(bias)]
+        flat_x = x.permute(1, 2, 0, 3).reshape(n, steps, k * inputs)
+        h0, c0 = state[0].reshape(1, n, k * hs), state[1].reshape(1, n, k * hs)
+        out, h, c = torch.lstm(flat_x, (h0, c0), params, True, 1, 0.0, self.training, False, True)
+        hidden = out.view(n, steps, k, hs).permute(2, 0, 1, 3)
+        return hidden, (h.view(n, k, hs), c.view(n, k, hs))
+
     def extra_repr(self) -> str:
-        return f"num_mechanisms={self.num_mechanisms}, input_size={self.input_size}, hidden_size={self.hidden_size}"
+        fused = ", fused=True" if self.fused else ""
+        return (
+            f"num_mechanisms={self.num_mechanisms}, input_size={self.input_size}, hidden_size={self.hidden_size}"
+            + fused
+        )
 
 
 def attention_layout(qkv: torch.Tensor, heads: tuple[int, int, int]) -> tuple[torch.Tensor, ...]:

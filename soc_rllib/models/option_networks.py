@@ -46,6 +46,7 @@ class OptionPolicy(nn.Module):
         mechanism_inputs: str = "whole",
         token_size: int | None = None,
         token_groups: tuple[tuple[int, ...], ...] | None = None,
+        fused_lstm: bool = False,
     ) -> None:
         super().__init__()
         self.num_options = num_options
@@ -80,7 +81,7 @@ class OptionPolicy(nn.Module):
         else:
             # OC: one LSTM as large as SOC's K mechanisms together, over the full state.
             core_output = num_mechanisms * mechanism_hidden_size
-            self.core = GroupLSTMCell(1, features, core_output)
+            self.core = GroupLSTMCell(1, features, core_output, fused=fused_lstm)
         if isinstance(action_space, gym.spaces.Discrete):
             head_size = int(action_space.n)
         else:
@@ -152,10 +153,17 @@ class TerminationNetwork(nn.Module):
     lives in the module state with the others. Output ``[N, T, O]``.
     """
 
-    def __init__(self, input_size: int, num_options: int, hidden_size: int, bias_init: float | None = None) -> None:
+    def __init__(
+        self,
+        input_size: int,
+        num_options: int,
+        hidden_size: int,
+        bias_init: float | None = None,
+        fused_lstm: bool = False,
+    ) -> None:
         super().__init__()
         self.hidden_size = hidden_size
-        self.lstm = GroupLSTMCell(1, input_size, hidden_size)
+        self.lstm = GroupLSTMCell(1, input_size, hidden_size, fused=fused_lstm)
         self.heads = GroupLinear(num_options, hidden_size, 1)
         if bias_init is not None:  # beta starts near sigmoid(bias_init) instead of near 0.5
             with torch.no_grad():

@@ -225,6 +225,41 @@ def test_group_lstm_unroll_equals_a_loop_of_single_steps_in_value_and_gradient()
         torch.testing.assert_close(grad_unrolled, grad_stepped)
 
 
+@pytest.mark.parametrize("dtype", [torch.float64, torch.float32])
+@pytest.mark.parametrize("groups", [1, 2, 3])
+def test_the_fused_unroll_is_the_loops_lstm_in_value_and_gradient(groups, dtype):
+    """One torch.lstm over a block-diagonal LSTM: no group reads another's inputs or state, gradients included."""
+    torch.manual_seed(1)
+    loop = GroupLSTMCell(groups, 5, 4).to(dtype)
+    fused = GroupLSTMCell(groups, 5, 4, fused=True).to(dtype)
+    fused.load_state_dict(loop.state_dict())  # the same parameters: a checkpoint of either loads into the other
+    x = torch.randn(groups, 3, 6, 5, dtype=dtype, requires_grad=True)
+    h0 = torch.randn(3, groups, 4, dtype=dtype, requires_grad=True)
+    c0 = torch.randn(3, groups, 4, dtype=dtype, requires_grad=True)
+    weights = torch.randn(groups, 3, 6, 4, dtype=dtype)
+
+    def run(cell):
+        hidden, (h, c) = cell.unroll(x, (h0, c0))
+        loss = (hidden * weights).sum() + h.square().sum() + c.sin().sum()
+        return hidden, h, c, torch.autograd.grad(loss, (x, h0, c0, *cell.parameters()))
+
+    tolerance = {"rtol": 1e-12, "atol": 1e-12} if dtype == torch.float64 else {"rtol": 1e-5, "atol": 1e-5}
+    *values_loop, grads_loop = run(loop)
+    *values_fused, grads_fused = run(fused)
+    for a, b in zip(values_loop, values_fused, strict=True):
+        torch.testing.assert_close(a, b, **tolerance)
+    for a, b in zip(grads_loop, grads_fused, strict=True):
+        torch.testing.assert_close(a, b, **tolerance)
+    if groups > 1:  # group 0's input moves group 0's outputs only
+        moved = x.detach().clone()
+        moved[0] += 1.0
+        with torch.no_grad():
+            before, _ = fused.unroll(x.detach(), (h0.detach(), c0.detach()))
+            after, _ = fused.unroll(moved, (h0.detach(), c0.detach()))
+        assert not torch.allclose(before[0], after[0])
+        torch.testing.assert_close(before[1:], after[1:], rtol=0, atol=0)
+
+
 def test_initial_state_is_zeros_not_random():
     cell = make_cell()
     h, c = cell.initial_state(5)

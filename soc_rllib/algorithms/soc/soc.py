@@ -119,6 +119,7 @@ MODULE_SETTINGS = (
     "option_diversity",
     "interest_functions",
     "init_seed",
+    "fused_lstm",
 )
 """The training settings the RLModule builds or acts from, passed to it through ``model_config``."""
 OPTION_VALUES = ("max", "policy")
@@ -181,6 +182,7 @@ class SOCConfig(FlattenObservationsMixin, AlgorithmConfig):
         self.termination_hidden_size = NETWORK_DEFAULTS["termination_hidden_size"]
         self.comm_num_heads = NETWORK_DEFAULTS["comm_num_heads"]
         self.comm_key_size = NETWORK_DEFAULTS["comm_key_size"]
+        self.fused_lstm = False
         self.sharing: tuple[str, ...] = ()
         # Losses. Settings in presets.DEPARTURES differ from the thesis; the reasons are measured there.
         self.gamma = library_default("gamma")
@@ -269,6 +271,7 @@ class SOCConfig(FlattenObservationsMixin, AlgorithmConfig):
         termination_hidden_size: int = NotProvided,
         comm_num_heads: int = NotProvided,
         comm_key_size: int = NotProvided,
+        fused_lstm: bool = NotProvided,
         sharing: tuple[str, ...] | list[str] = NotProvided,
         actor_lr: float | None = NotProvided,
         critic_lr: float | None = NotProvided,
@@ -343,6 +346,10 @@ class SOCConfig(FlattenObservationsMixin, AlgorithmConfig):
             termination_hidden_size: LSTM size of the termination network beta.
             comm_num_heads: attention heads of the mechanisms' communication (eq. 3.22).
             comm_key_size: key and query size of each communication head.
+            fused_lstm: False (default) runs the critics', beta's and OC's LSTMs as a loop of
+                small ops per step; True as one ``torch.lstm`` call each (oneDNN's fused kernel on
+                CPU), equal to float rounding, not bit for bit. The option RIM is unchanged. Measured
+                in soc_speed.md: an update 1.05x faster at 64 sequences, 1.17x at 256.
             sharing: ablations of thesis Fig. 5-9, any of "JointP" (one W^P row for
                 all options), "SepV" (a W^V per option), "SepComm" (communication
                 weights per option).
@@ -587,6 +594,7 @@ class SOCConfig(FlattenObservationsMixin, AlgorithmConfig):
         check_bool(self, "store_buffer_in_checkpoints")
         check_bool(self, "option_diversity_centred")
         check_bool(self, "normalize_rewards")
+        check_bool(self, "fused_lstm")
         check_bool(self, "interest_functions")
         if self.interest_functions and self.num_options < 2:
             fail(self, "interest_functions choose between options and need num_options >= 2")

@@ -107,8 +107,10 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
             isinstance(self.action_space, gym.spaces.Box) and len(self.action_space.shape) == 1
         ):
             raise ValueError(f"SOC supports Discrete or 1-D Box actions, got {self.action_space}")
+        # Checkpoints from before the setting existed lack it.
+        fused_lstm = bool(cfg.get("fused_lstm", False))
         self.critics = RecurrentCriticEnsemble(
-            self.observation_space, self.action_space, self.num_options, cfg["critic_hidden_size"]
+            self.observation_space, self.action_space, self.num_options, cfg["critic_hidden_size"], fused_lstm
         )
         self.policy = OptionPolicy(
             self.observation_space,
@@ -128,12 +130,14 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
             # Only "tokens" reads these, and checkpoints from before it lack them.
             token_size=cfg.get("token_size"),
             token_groups=cfg.get("token_groups"),
+            fused_lstm=fused_lstm,
         )
         self.termination = TerminationNetwork(
             self.policy.termination_input_size,
             self.num_options,
             hidden_size=model_setting(cfg, "termination_hidden_size"),
             bias_init=cfg.get("termination_bias_init"),
+            fused_lstm=fused_lstm,
         )
         self.target_entropy = resolve_target_entropy(cfg.get("target_entropy"), self.action_space)
         if self.learns_alpha:
