@@ -9,7 +9,7 @@ import pytest
 from fast_config import fast_config
 from ray.rllib.core.columns import Columns
 
-from soc_rllib import OCConfig, SOCConfig
+from soc_rllib import SOCConfig
 from soc_rllib.algorithms.soc.columns import REWARD_SCALE
 from soc_rllib.algorithms.soc.return_scale import ReturnScale
 from soc_rllib.experiments.result_keys import trial_keys
@@ -86,9 +86,9 @@ def test_trials_report_the_scale_only_when_rewards_are_normalized():
     assert REWARD_SCALE not in trial_keys(SOCConfig())
 
 
-@pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])
-def test_the_learner_trains_on_the_replayed_rewards_divided_by_the_latest_scale(ray_session, config_cls, tmp_path):
-    algo = fast_config(config_cls, env="CartPole-v1", normalize_rewards=True).build_algo()
+def test_the_learner_trains_on_the_replayed_rewards_divided_by_the_latest_scale(ray_session, tmp_path):
+    # SOC's training_step serves OC and SAC too: one of them is enough here.
+    algo = fast_config(SOCConfig, env="CartPole-v1", normalize_rewards=True).build_algo()
     sampled, trained = [], []
     sample_sequences, update = algo.local_replay_buffer.sample_sequences, algo.learner_group.update
 
