@@ -111,9 +111,7 @@ class OptionPolicy(nn.Module):
         with torch.no_grad():
             if not self.state_abstraction:
                 return features.detach()
-            all_options = self.core.factored_state_all_options(features)  # [*, O, K*V]
-            index = options.clamp(min=0).long()[..., None, None].expand(*options.shape, 1, all_options.shape[-1])
-            return all_options.gather(-2, index).squeeze(-2)
+            return self.core.factored_state_of(features, options.clamp(min=0).long())
 
     def unroll(
         self, features: torch.Tensor, options: torch.Tensor, state: dict[str, torch.Tensor]

@@ -302,6 +302,21 @@ class RIMCell(nn.Module):
         weighted = torch.where(self._reads(mask), scores.unsqueeze(-1) * values, 0.0)
         return weighted.flatten(-2)
 
+    def factored_state_of(self, x: torch.Tensor, options: torch.Tensor) -> torch.Tensor:
+        """The factored state of each sample's option ``options [*]`` (long): ``[*, in]`` -> ``[*, K*value_size]``.
+
+        ``factored_state_all_options`` gathered at ``options``, number for number; with a fixed selection and
+        shared W^V the other options' products are never formed. Sampled selections and SepV take the gather.
+        """
+        if self.selection == "sampled" or self.sep_v:
+            every = self.factored_state_all_options(x)
+            index = options[..., None, None].expand(*options.shape, 1, every.shape[-1])
+            return every.gather(-2, index).squeeze(-2)
+        scores, mask = self.mechanism_selection()  # [O, K]
+        values = self._mechanism_values(x)  # [*, K or 1, V]
+        weighted = torch.where(self._reads(mask[options]), scores[options].unsqueeze(-1) * values, 0.0)
+        return weighted.flatten(-2)
+
     def token_attention(self, x: torch.Tensor) -> torch.Tensor:
         """Each mechanism's attention over the tokens of ``x [*, J*D]`` and, last, the null token: ``[*, K, J+1]``.
 

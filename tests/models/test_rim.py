@@ -613,6 +613,32 @@ def test_factored_state_for_all_options_agrees_with_forward(ablation):
     torch.testing.assert_close(cell.factored_state_all_options(x.view(2, 2, IN)), all_options.view(2, 2, 3, -1))
 
 
+@pytest.mark.parametrize(
+    "ablation",
+    [
+        {},
+        {"joint_p": True},
+        {"sep_v": True},
+        {"mechanism_inputs": "split"},
+        {"mechanism_inputs": "tokens"},
+        {"top_k": 2, "selection": "sampled"},
+    ],
+    ids=["shared", "joint_p", "sep_v", "split", "tokens", "sampled"],
+)
+def test_the_factored_state_of_each_samples_option_is_every_options_gathered_bit_for_bit(ablation):
+    """What beta reads in training: only the option in use's factored state, the same numbers as the gather."""
+    torch.manual_seed(11)
+    cell = make_cell("option", **ablation)
+    x = torch.randn(5, 3, IN)
+    options = torch.randint(0, 3, (5, 3))
+    torch.manual_seed(12)  # a sampled selection draws: both calls from the same generator state
+    every = cell.factored_state_all_options(x)
+    torch.manual_seed(12)
+    each = cell.factored_state_of(x, options)
+    assert each.shape == (5, 3, cell.factored_state_size)
+    assert torch.equal(each, every.gather(-2, options[..., None, None].expand(5, 3, 1, every.shape[-1])).squeeze(-2))
+
+
 def test_sampled_selection_draws_k_mechanisms_a_step_with_their_scores_renormalised_over_them():
     torch.manual_seed(3)
     cell = make_cell("option", top_k=2, selection="sampled")
