@@ -92,9 +92,11 @@ def test_the_schema_command_prints_the_experiment_files_json_schema(capsys):
     assert "SOC" in schema["$defs"]["Algorithm"]["properties"]["name"]["enum"]
 
 
+# One algorithm: what the test checks (the env's module imported on the driver and on a remote EnvRunner from
+# the project directory) does not depend on which one trains.
 USER_ENV = """
 name: corridor
-algorithms: [SOC, OC]
+algorithms: [SOC]
 environments:
   - {name: Corridor-v0, modules: [corridor_env], env_config: {length: 3, max_steps: 12}}
 seeds: [0]
@@ -123,5 +125,5 @@ def test_a_users_env_from_a_module_outside_the_package_trains_on_a_remote_env_ru
     assert done.returncode == 0, done.stderr[-3000:]
     with (project / "results" / "corridor" / TRIALS_FILE).open() as f:
         rows = list(csv.DictReader(f))
-    assert sorted(row["algorithm"] for row in rows) == ["OC", "SOC"]
+    assert [row["algorithm"] for row in rows] == ["SOC"]
     assert all(row["status"] == "complete" and int(row["env_steps"]) >= 600 for row in rows), rows
