@@ -1,6 +1,6 @@
 # soc_speed.md, "Fewer, larger updates" and the fused LSTMs: SOC with the minigrid-doorkey preset and
 # fused_lstm (the critics' and beta's LSTMs as one torch.lstm call each: equal to float rounding, not bit for
-# bit), at the preset's batch and at 256 sequences per update; study_update_batch.yaml's SOC row (the same
+# bit), at the preset's batch and at 256 sequences per update; studies/study_update_batch.yaml's SOC row (the same
 # preset, seeds and protocol; fused_lstm off is the same code path bit for bit) is the control. DoorKey-5x5,
 # seeds 100-103, 100k env steps, 20 sampled evaluation episodes every 10k. Rule fixed before any run, in
 # soc_speed.md.
