@@ -285,6 +285,7 @@ EXPECTED_TRIALS = {
     "study_update_batch.yaml": 3 * 4,
     "study_reward_normalization.yaml": 2 * 3 * 3,
     "study_fused_lstm.yaml": 2 * 4,
+    "time_to_solve_batch.yaml": 3 * 5,
     "study_every_option_learning.yaml": 3 * 4,
     "study_options_normalised_prior_doorkey_rerun.yaml": 5,
     "study_options_prior_doorkey.yaml": 1 * 1 * 5,
