@@ -17,7 +17,7 @@ LOSSES = ("inter_q_loss", "intra_q_loss", "policy_loss", "termination_loss")
 @pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])
 def test_a_fused_module_computes_the_losses_and_gradients_of_the_loop_module_with_its_weights(config_cls):
     torch.manual_seed(0)
-    loop = build_module(config_cls, MINIGRID)
+    loop = build_module(config_cls, MINIGRID, fused_lstm=False)
     fused = build_module(config_cls, MINIGRID, fused_lstm=True)
     fused.load_state_dict(loop.state_dict())
     for module in (loop, fused):

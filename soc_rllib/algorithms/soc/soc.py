@@ -182,7 +182,8 @@ class SOCConfig(FlattenObservationsMixin, AlgorithmConfig):
         self.termination_hidden_size = NETWORK_DEFAULTS["termination_hidden_size"]
         self.comm_num_heads = NETWORK_DEFAULTS["comm_num_heads"]
         self.comm_key_size = NETWORK_DEFAULTS["comm_key_size"]
-        self.fused_lstm = False
+        # Screened on DoorKey-5x5: AUC 0.46 ± 0.28 against the loop's 0.47 ± 0.29 (benchmarks/results/soc_speed.md).
+        self.fused_lstm = True
         self.sharing: tuple[str, ...] = ()
         # Losses. Settings in presets.DEPARTURES differ from the thesis; the reasons are measured there.
         self.gamma = library_default("gamma")
@@ -346,10 +347,11 @@ class SOCConfig(FlattenObservationsMixin, AlgorithmConfig):
             termination_hidden_size: LSTM size of the termination network beta.
             comm_num_heads: attention heads of the mechanisms' communication (eq. 3.22).
             comm_key_size: key and query size of each communication head.
-            fused_lstm: False (default) runs the critics', beta's and OC's LSTMs as a loop of
-                small ops per step; True as one ``torch.lstm`` call each (oneDNN's fused kernel on
-                CPU), equal to float rounding, not bit for bit. The option RIM is unchanged. Measured
-                in soc_speed.md: an update 1.05x faster at 64 sequences, 1.17x at 256.
+            fused_lstm: True (default) runs the critics', beta's and OC's LSTMs as one
+                ``torch.lstm`` call each (oneDNN's fused kernel on CPU); False as a loop of small ops
+                per step, as the committed results before it ran. Equal to float rounding, not bit for
+                bit; the option RIM is unchanged. Measured in soc_speed.md: an update 1.05x faster at
+                64 sequences, 1.17x at 256, and the same AUC on DoorKey-5x5 over 4 seeds.
             sharing: ablations of thesis Fig. 5-9, any of "JointP" (one W^P row for
                 all options), "SepV" (a W^V per option), "SepComm" (communication
                 weights per option).

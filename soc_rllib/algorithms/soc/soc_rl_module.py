@@ -107,7 +107,7 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
             isinstance(self.action_space, gym.spaces.Box) and len(self.action_space.shape) == 1
         ):
             raise ValueError(f"SOC supports Discrete or 1-D Box actions, got {self.action_space}")
-        # Checkpoints from before the setting existed lack it.
+        # Checkpoints from before the setting existed lack it: they ran the loop, which their weights load into.
         fused_lstm = bool(cfg.get("fused_lstm", False))
         self.critics = RecurrentCriticEnsemble(
             self.observation_space, self.action_space, self.num_options, cfg["critic_hidden_size"], fused_lstm
