@@ -171,9 +171,10 @@ class GroupLSTMCell(nn.Module):
     code overwrote ``c`` with ``h`` and drew random initial states).
     Input ``[B, K, in]``, state ``(h, c)`` each ``[B, K, H]``.
 
-    ``fused=True`` runs :meth:`unroll` as one ``torch.lstm`` call (oneDNN's fused LSTM on CPU) with the
-    groups as one block-diagonal LSTM, instead of a loop of small ops per step: the same function, computed
-    in another order, so equal to float rounding, not bit for bit (``benchmarks/results/soc_speed.md``).
+    ``fused=True`` runs :meth:`unroll` over more than one step as one ``torch.lstm`` call (oneDNN's fused
+    LSTM on CPU) with the groups as one block-diagonal LSTM, instead of a loop of small ops per step: the same
+    function, computed in another order, so equal to float rounding, not bit for bit. A single step (acting)
+    keeps the loop, which is cheaper there (``benchmarks/results/soc_speed.md``).
     """
 
     # Rows of torch's gate order (i, f, g, o) in this cell's (i, f, o, g).
@@ -229,7 +230,7 @@ class GroupLSTMCell(nn.Module):
         the final ``(h, c)``, each ``[N, K, H]``. The input gates of all steps are one
         op; only the recurrence loops over T.
         """
-        if self.fused:
+        if self.fused and x.shape[2] > 1:  # one step (acting): torch.lstm's set-up costs more than the loop's ops
             return self._fused_unroll(x, state)
         k, n, steps, _ = x.shape
         gates = self.input_gates(x.reshape(k, n * steps, -1)).view(k, n, steps, -1)

@@ -5,8 +5,9 @@ from __future__ import annotations
 import pytest
 import torch
 from fast_config import fast_config
+from ray.rllib.core.columns import Columns
 from test_soc_learner import MINIGRID, random_batch, terms_of
-from test_soc_module import build_module
+from test_soc_module import act, batched_initial_state, build_module
 
 from soc_rllib import OCConfig, SOCConfig
 from soc_rllib.models.layers import GroupLSTMCell
@@ -39,6 +40,26 @@ def test_a_fused_module_computes_the_losses_and_gradients_of_the_loop_module_wit
         assert (a is None) == (b is None)
         if a is not None:
             torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-6)
+
+
+@pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])
+def test_acting_one_step_at_a_time_is_the_loop_modules_bit_for_bit(config_cls):
+    """Acting unrolls one step per call, where the loop is the cheaper path: a fused module acts exactly as it."""
+    torch.manual_seed(0)
+    loop = build_module(config_cls, MINIGRID, fused_lstm=False)
+    fused = build_module(config_cls, MINIGRID, fused_lstm=True)
+    fused.load_state_dict(loop.state_dict())
+    obs = random_batch(loop)[Columns.OBS][:, 0]
+    outputs = []
+    for module in (loop, fused):
+        torch.manual_seed(1)  # the same draws of options and actions
+        out, _ = act(module, obs.numpy(), batched_initial_state(module, obs.shape[0]))
+        outputs.append(out)
+    assert outputs[0].keys() == outputs[1].keys() and Columns.ACTIONS in outputs[0]
+    for key in outputs[0].keys() - {Columns.STATE_OUT}:
+        assert torch.equal(torch.as_tensor(outputs[0][key]), torch.as_tensor(outputs[1][key])), key
+    for name in outputs[0][Columns.STATE_OUT]:
+        assert torch.equal(outputs[0][Columns.STATE_OUT][name], outputs[1][Columns.STATE_OUT][name])
 
 
 def test_validate_refuses_a_setting_that_is_not_a_bool():
