@@ -15,12 +15,18 @@ from soc_rllib.models.layers import GroupLSTMCell
 LOSSES = ("inter_q_loss", "intra_q_loss", "policy_loss", "termination_loss")
 
 
-@pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])
-def test_a_fused_module_computes_the_losses_and_gradients_of_the_loop_module_with_its_weights(config_cls):
+def loop_and_fused_modules(config_cls):
+    """Two modules with the same weights, one with the loop LSTMs and one with the fused ones."""
     torch.manual_seed(0)
     loop = build_module(config_cls, MINIGRID, fused_lstm=False)
     fused = build_module(config_cls, MINIGRID, fused_lstm=True)
     fused.load_state_dict(loop.state_dict())
+    return loop, fused
+
+
+@pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])
+def test_a_fused_module_computes_the_losses_and_gradients_of_the_loop_module_with_its_weights(config_cls):
+    loop, fused = loop_and_fused_modules(config_cls)
     for module in (loop, fused):
         module.make_target_networks()
     lstms = [m for m in fused.modules() if isinstance(m, GroupLSTMCell) and m.fused]
@@ -45,10 +51,7 @@ def test_a_fused_module_computes_the_losses_and_gradients_of_the_loop_module_wit
 @pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])
 def test_acting_one_step_at_a_time_is_the_loop_modules_bit_for_bit(config_cls):
     """Acting unrolls one step per call, where the loop is the cheaper path: a fused module acts exactly as it."""
-    torch.manual_seed(0)
-    loop = build_module(config_cls, MINIGRID, fused_lstm=False)
-    fused = build_module(config_cls, MINIGRID, fused_lstm=True)
-    fused.load_state_dict(loop.state_dict())
+    loop, fused = loop_and_fused_modules(config_cls)
     obs = random_batch(loop)[Columns.OBS][:, 0]
     outputs = []
     for module in (loop, fused):
