@@ -36,8 +36,10 @@ from soc_rllib.experiments.runner import TUNER_STATE_FILE, _check_unchanged, wri
 from soc_rllib.experiments.trial_config import build_algorithm_config
 
 BUDGET = 2000
-# Four short trials, one at a time, so that an interruption finds some finished and some not.
+# Short trials one at a time; the file the checks of a changed plan read has four.
 TINY = tiny_experiment("tiny", budget=BUDGET, algorithms="[OC, SOC]")
+# Two of them, so that an interruption after the first finished trial finds one finished and one not.
+TINY_TWO = tiny_experiment("tiny", budget=BUDGET)
 
 
 def results_by_trial(experiment_dir: Path) -> dict[str, str]:
@@ -67,7 +69,7 @@ def interrupt_after_first_finished_trial(command: list[str], experiment_dir: Pat
 
 def test_resume_skips_finished_trials_and_finishes_the_rest(ray_session, tmp_path):
     spec_path = tmp_path / "tiny.yaml"
-    spec_path.write_text(TINY)
+    spec_path.write_text(TINY_TWO)
     storage = tmp_path / "results"
     experiment_dir = storage / "tiny"
     # The interrupted driver is another process on the suite's Ray instance.
@@ -76,7 +78,7 @@ def test_resume_skips_finished_trials_and_finishes_the_rest(ray_session, tmp_pat
     interrupt_after_first_finished_trial(command, experiment_dir, env)
 
     finished_before = results_by_trial(experiment_dir)
-    assert 1 <= len(finished_before) < 4
+    assert len(finished_before) == 1
     # A partial experiment still has a report: the unfinished trials are named, not fatal.
     partial = build_report(experiment_dir)
     assert "seeds complete" in partial.markdown
@@ -86,18 +88,18 @@ def test_resume_skips_finished_trials_and_finishes_the_rest(ray_session, tmp_pat
         run_experiment(spec_path, storage=storage)
     changed = tmp_path / "changed" / "tiny.yaml"
     changed.parent.mkdir()
-    changed.write_text(TINY.replace("seeds: [0, 1]", "seeds: [0, 2]"))
+    changed.write_text(TINY_TWO.replace("seeds: [0, 1]", "seeds: [0, 2]"))
     with pytest.raises(SpecError, match="no longer plans the trials"):
         run_experiment(changed, storage=storage, resume=True)
     summary = run_experiment(spec_path, storage=storage, resume=True, verbose=0)
 
     assert summary.num_errors == 0
     finished_after = results_by_trial(experiment_dir)
-    assert len(finished_after) == 4
+    assert len(finished_after) == 2
     for key, text in finished_before.items():
         assert finished_after[key] == text, f"{key} was run again"
     experiment = load_experiment(experiment_dir)
-    assert not experiment.missing and len(experiment.runs) == 4
+    assert not experiment.missing and len(experiment.runs) == 2
     assert all(group.n_planned == len(group.complete) == 2 for group in summary.report.groups)
     assert (experiment_dir / "report.md").is_file() and (experiment_dir / "report.csv").is_file()
 
