@@ -433,6 +433,11 @@ class EvaluationLines(tune.Callback):
         self.total_env_steps = total_env_steps
         self.budget_env_steps = budget_env_steps
         self.carried_trials = carried_trials
+        self.setup()
+
+    def setup(self, **info) -> None:
+        """Starts this run's clock. Tune calls it as every fit starts: ``Tuner.restore`` brings back the callback
+        pickled when the experiment first started, whose clock would count the hours the run was stopped."""
         self.started = time.monotonic()
         self.first_report: float | None = None  # when this run's first report came
         self.seen: dict[int, int] = {}  # env steps of each trial at its first report in this run

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pickle
 from types import SimpleNamespace
 
 import pytest
@@ -55,3 +56,18 @@ def test_a_trial_at_its_budget_is_done_and_carried_or_restored_trials_count_as_d
     assert "2/5 trials done, 0 running; 130 of 500" in EvaluationLines(5, 500, 100).progress(
         [stopped, restored, trial("PENDING")], None, {}
     ).replace("progress: ", "")
+
+
+def test_a_resumed_run_counts_its_own_time_not_the_hours_it_was_stopped(clock):
+    started = EvaluationLines(planned_trials=2, total_env_steps=200, budget_env_steps=100)
+    running = trial("RUNNING", 0)
+    started.progress([running, trial("PENDING")], running, {"env_steps": 50})
+    clock.now += 3 * 3600  # stopped for three hours, then resumed: Tune unpickles the callback of the first start
+    resumed = pickle.loads(pickle.dumps(started))
+    resumed.setup(stop=None, num_samples=1, total_num_samples=2)  # Tune's call as a fit starts
+    running.last_result = {"env_steps": 50}
+    text = resumed.progress([running, trial("PENDING")], running, {"env_steps": 50})
+    assert "0 s elapsed; ETA after the next report" in text
+    clock.now += 10
+    text = resumed.progress([running, trial("PENDING")], running, {"env_steps": 90})
+    assert text.endswith("10 s elapsed; ETA 28 s at the 4 env steps/s measured in this run")  # 110 left at 4 per s
