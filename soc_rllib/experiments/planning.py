@@ -8,7 +8,8 @@ experiment keeps busy (trials at once x CPUs per trial) against those two:
 two one-CPU trials at once take about as long as one two-CPU trial after the
 other. An off-policy trial's rate is scaled by the measured rows' replay ratio
 over its own (its updates are most of its time: SOC at 64 on DoorKey ran about
-half the rate at 32). It counts training only (not evaluation or checkpoints) and
+half the rate at 32), and by its batch's cost per trained transition against
+theirs (an update's fixed cost is spread over more transitions). It counts training only (not evaluation or checkpoints) and
 holds for that machine: another machine or environment gives another time.
 A search with ASHA also gets the share of the budget its trials train on if
 ASHA cuts as it aims to.
@@ -38,6 +39,13 @@ MEASURED_ENV_STEPS_PER_S: Mapping[str, float] = {
 """Training env steps/s per row of ``THROUGHPUT_SOURCE`` (a test checks that the two agree)."""
 MEASURED_REPLAY_RATIO = 32.0
 """The replay ratio of the off-policy rows of ``THROUGHPUT_SOURCE`` (a test checks the file says so)."""
+MEASURED_BATCH = 64 * 20
+"""The transitions per update of the off-policy rows of ``THROUGHPUT_SOURCE`` (a test checks the file says so)."""
+UPDATE_FIXED_TRANSITIONS = 1520
+"""An update's fixed cost in transitions' worth: about 38 ms whatever the batch, plus 25 us per transition
+(``benchmarks/results/soc_speed.md``, one SOC update at 16-256 sequences). So an update trains a transition at a
+cost proportional to ``(UPDATE_FIXED_TRANSITIONS + batch) / batch``: at 128 and 256 sequences 0.73x and 0.59x the
+measured rows', where ``update_batch_speed.md`` measured 0.74x and 0.61x of their seconds per env step."""
 MEASURED_CPUS = 2
 """The CPUs that every row of ``THROUGHPUT_SOURCE`` kept busy."""
 THROUGHPUT_ROW: Mapping[str, str] = {
@@ -89,11 +97,25 @@ def unmeasured(spec: ExperimentSpec) -> list[str]:
 
 
 def trial_env_steps_per_s(spec: ExperimentSpec, trial: Trial) -> float:
-    """The trial's estimated training rate on the measured machine: its row's, scaled by its replay ratio."""
+    """The trial's estimated training rate on the measured machine: its row's, scaled by its replay ratio and by
+    what its batch size does to the cost of each trained transition (the off-policy rows train most of the time)."""
     rate = MEASURED_ENV_STEPS_PER_S[THROUGHPUT_ROW[trial.algorithm_name]]
     config = build_algorithm_config(trial, resources=spec.resources, eval_episodes=spec.eval_episodes)
     replay_ratio = getattr(config, "replay_ratio", None)  # the off-policy algorithms' (SOCConfig's) setting
-    return rate * MEASURED_REPLAY_RATIO / replay_ratio if replay_ratio else rate
+    if not replay_ratio:
+        return rate
+    return (
+        rate
+        * MEASURED_REPLAY_RATIO
+        / replay_ratio
+        * transition_cost(MEASURED_BATCH)
+        / transition_cost(config.train_batch_size_per_learner)
+    )
+
+
+def transition_cost(batch: int) -> float:
+    """An update's cost per trained transition at ``batch`` transitions, in units of one transition's own work."""
+    return (UPDATE_FIXED_TRANSITIONS + batch) / batch
 
 
 def estimated_seconds(
@@ -252,8 +274,8 @@ def plan(spec: ExperimentSpec, cpus: int | None = None) -> str:
         lines.append(
             f"  estimated wall-clock: {format_duration(seconds)} of training "
             f"(an estimate for the two-core machine of {THROUGHPUT_SOURCE}: {rates} env steps/s on "
-            f"MiniGrid-DoorKey-6x6, off-policy rows at replay ratio {MEASURED_REPLAY_RATIO:g} and scaled to each "
-            "trial's; evaluation and checkpoints not counted)"
+            f"MiniGrid-DoorKey-6x6, off-policy rows at replay ratio {MEASURED_REPLAY_RATIO:g} and batch "
+            f"{MEASURED_BATCH:,}, scaled to each trial's; evaluation and checkpoints not counted)"
         )
         if spec.search and spec.search.scheduler == "asha":
             grace = spec.search.grace_period_env_steps or spec.eval_interval_env_steps

@@ -10,10 +10,12 @@ import pytest
 from soc_rllib.experiments import parse_spec, plan
 from soc_rllib.experiments.algorithm_registry import ALGORITHMS
 from soc_rllib.experiments.planning import (
+    MEASURED_BATCH,
     MEASURED_ENV_STEPS_PER_S,
     MEASURED_REPLAY_RATIO,
     THROUGHPUT_ROW,
     THROUGHPUT_SOURCE,
+    UPDATE_FIXED_TRANSITIONS,
     asha_rungs,
     asha_share,
     estimate_left,
@@ -72,6 +74,15 @@ def test_an_off_policy_trial_is_estimated_at_its_replay_ratio():
     assert estimated_seconds(preset, 2, 1.0) == pytest.approx(3 * 50_400 * 2 / MEASURED_ENV_STEPS_PER_S["OC"])
 
 
+def test_a_larger_batch_is_estimated_at_its_lower_cost_per_trained_transition():
+    soc = MEASURED_ENV_STEPS_PER_S["SOC"]
+    doubled = spec(algorithms=[{"name": "SOC", "training": {"train_batch_size_per_learner": 2 * MEASURED_BATCH}}])
+    # Half the updates at the same replay ratio, each costing the fixed part plus twice the per-transition part.
+    ratio = (UPDATE_FIXED_TRANSITIONS + 2 * MEASURED_BATCH) / 2 / (UPDATE_FIXED_TRANSITIONS + MEASURED_BATCH)
+    assert estimated_seconds(doubled, 2, 1.0) == pytest.approx(3 * 50_400 / soc * ratio)
+    assert 0.70 < ratio < 0.76  # update_batch_speed.md measured 0.74x the seconds per env step at 2,560
+
+
 def test_what_a_carried_over_run_has_left_is_estimated_without_the_carried_trials():
     planned = spec()
     soc_trials = {trial.trial_key for trial in planned.trials if trial.algorithm == "SOC"}
@@ -100,6 +111,7 @@ def test_the_throughput_table_is_the_measured_file():
     measured = {name: float(value) for name, value in re.findall(r"^\| ([\w-]+) \| (\d+) \|", text, re.MULTILINE)}
     assert {row: measured[row] for row in MEASURED_ENV_STEPS_PER_S} == MEASURED_ENV_STEPS_PER_S
     assert f"Off-policy rows: replay ratio {MEASURED_REPLAY_RATIO} trained transitions per env step" in text
+    assert f"batches of {MEASURED_BATCH // 20} sequences x 20 steps" in text
     assert set(THROUGHPUT_ROW) == set(ALGORITHMS)
     assert set(THROUGHPUT_ROW.values()) - {None} <= set(MEASURED_ENV_STEPS_PER_S)
 
