@@ -284,7 +284,6 @@ EXPECTED_TRIALS = {
     "study_reward_scale_temperature.yaml": 4 * 3 * 3,
     "study_update_batch.yaml": 3 * 4,
     "study_reward_normalization.yaml": 2 * 3 * 3,
-    "study_reward_normalization_sparse.yaml": 4 * 3,
     "study_fused_lstm.yaml": 2 * 4,
     "time_to_solve_batch.yaml": 3 * 5,
     "study_every_option_learning.yaml": 3 * 4,
