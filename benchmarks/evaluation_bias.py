@@ -38,7 +38,14 @@ def restore_for_evaluation(checkpoint: Path, explore: bool) -> Algorithm:
     trained = Algorithm.from_checkpoint(str(checkpoint.resolve()))
     config = trained.config.copy(copy_frozen=False)
     trained.stop()
-    config.evaluation(evaluation_config={"explore": explore, "callbacks_on_episode_end": record_episode_end})
+    # 8 envs, as the committed table measured (the experiments now evaluate on one env per episode).
+    config.evaluation(
+        evaluation_config={
+            "explore": explore,
+            "callbacks_on_episode_end": record_episode_end,
+            "num_envs_per_env_runner": 8,
+        }
+    )
     algo = config.build_algo()
     algo.restore_from_path(str(checkpoint.resolve()))
     # evaluate() syncs the learner's weights to the evaluation EnvRunner first; sampling on it directly must too.

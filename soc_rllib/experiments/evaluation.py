@@ -9,7 +9,17 @@ policy that reaches DoorKey's goal in half of its episodes is scored at about 0.
 episodes before sampling starts (``n // num_envs``, one more for the first
 ``n % num_envs``) and only the first episodes each env completes count: which
 episodes count depends on their order within an env, never on how they went, so
-the mean is unbiased. Extra episodes of fast envs are sampled and dropped.
+the mean is unbiased. Extra episodes of fast envs are sampled and dropped. The
+experiments give the evaluation one env per counted episode: each env's quota is then
+one episode, and an evaluation takes as many vector steps as its longest episode
+(on DoorKey-6x6 from an untrained policy, 0.6x the seconds of 8 envs with 3 episodes
+each: ``benchmarks/results/evaluation_speed.md``).
+
+An evaluation draws its random numbers (sampled actions, options, terminations)
+from a stream of its own, seeded from the trial's seed and iteration, and leaves
+the process's torch generator where it was: the Learner, which shares that
+generator when it runs in the same process, trains the same weights whether and
+however often the trial is evaluated.
 
 :func:`unbiased_episode_evaluation` is the algorithm's ``custom_evaluation_function``;
 RLlib's own episode metrics (``episode_return_mean``, ``episode_len_mean``, ...)
@@ -21,6 +31,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+import torch
 from ray.rllib.utils.metrics import ENV_RUNNER_RESULTS, EVALUATION_RESULTS, NUM_ENV_STEPS_SAMPLED, NUM_EPISODES
 
 COUNTED_EPISODES = "_counted_evaluation_episodes"
@@ -79,10 +91,18 @@ def counted_episode_metrics(env_runner, num_episodes: int) -> dict:
     return results
 
 
+def evaluation_seed(seed: int | None, iteration: int) -> int | None:
+    """The seed of the evaluation after ``iteration`` training iterations of a trial seeded ``seed``; None: unseeded."""
+    if seed is None:
+        return None
+    return int(np.random.SeedSequence([seed, iteration]).generate_state(1, np.uint64)[0])
+
+
 def unbiased_episode_evaluation(algorithm, eval_env_runner_group) -> tuple[dict, int, int]:
     """RLlib's ``custom_evaluation_function``: ``evaluation_duration`` counted episodes on the local EnvRunner.
 
-    The metrics go into the algorithm's logger under ``evaluation/env_runners``, where
+    The episodes sample from their own torch stream (:func:`evaluation_seed`); the process's generator is
+    restored afterwards. The metrics go into the algorithm's logger under ``evaluation/env_runners``, where
     ``algo.evaluate()`` reads them; returns RLlib's ``(results, env_steps, agent_steps)``.
     """
     env_runner = eval_env_runner_group.local_env_runner
@@ -90,24 +110,36 @@ def unbiased_episode_evaluation(algorithm, eval_env_runner_group) -> tuple[dict,
         raise ValueError(
             "the unbiased evaluation runs on the local evaluation EnvRunner: set evaluation_num_env_runners=0"
         )
-    results = counted_episode_metrics(env_runner, int(algorithm.config.evaluation_duration))
+    seed = evaluation_seed(algorithm.config.seed, algorithm.iteration)
+    with torch.random.fork_rng(devices=[]):
+        if seed is None:
+            torch.seed()  # fresh entropy: not a copy of the stream the Learner goes on drawing from
+        else:
+            torch.manual_seed(seed)
+        results = counted_episode_metrics(env_runner, int(algorithm.config.evaluation_duration))
     env_steps = int(results[NUM_ENV_STEPS_SAMPLED].peek())
     algorithm.metrics.aggregate([results], key=(EVALUATION_RESULTS, ENV_RUNNER_RESULTS))
     return {}, env_steps, env_steps
 
 
-def counted_evaluation(config, episodes: int, *, explore: bool = True, interval: int = 1):
+def counted_evaluation(config, episodes: int, *, explore: bool = True, interval: int = 1, num_envs: int | None = None):
     """``config.evaluation(...)`` over ``episodes`` counted episodes: what every experiment trial evaluates with.
 
     ``interval``: RLlib's ``evaluation_interval`` (train() calls between evaluations); ``algo.evaluate()``
     works whatever it is. ``explore=True`` samples actions (and SOC's options and beta) as in training;
-    False acts greedily. The evaluation runs on the local evaluation EnvRunner. Returns ``config``.
+    False acts greedily. The evaluation runs on the local evaluation EnvRunner, with ``num_envs`` envs (None:
+    one per episode). Returns ``config``.
     """
+    num_envs = episodes if num_envs is None else num_envs
     return config.evaluation(
         evaluation_interval=interval,
         evaluation_duration=episodes,
         evaluation_duration_unit="episodes",
         evaluation_num_env_runners=0,
         custom_evaluation_function=unbiased_episode_evaluation,
-        evaluation_config={"explore": explore, "callbacks_on_episode_end": record_episode_end},
+        evaluation_config={
+            "explore": explore,
+            "callbacks_on_episode_end": record_episode_end,
+            "num_envs_per_env_runner": num_envs,
+        },
     )

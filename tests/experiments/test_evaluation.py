@@ -7,6 +7,8 @@ import itertools
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch
+from fast_config import fast_config
 from ray.rllib.algorithms.ppo import PPOConfig
 from ray.tune.registry import register_env
 
@@ -44,12 +46,12 @@ class FastOrSlowEnv(gym.Env):
         return np.zeros(2, np.float32), float(self.fast and done), done, False, {}
 
 
-def fast_or_slow_algo(counted: bool, callback: bool = True):
-    FastOrSlowEnv.created = itertools.count()  # each EnvRunner builds its NUM_ENVS sub-envs in index order
+def fast_or_slow_algo(counted: bool, callback: bool = True, eval_envs: int | None = NUM_ENVS):
+    FastOrSlowEnv.created = itertools.count()  # each EnvRunner builds its sub-envs in index order
     register_env("FastOrSlow-v0", lambda _: FastOrSlowEnv())
     config = PPOConfig().environment("FastOrSlow-v0").env_runners(num_env_runners=0, num_envs_per_env_runner=NUM_ENVS)
     if callback:
-        counted_evaluation(config, 20, interval=10**9)
+        counted_evaluation(config, 20, interval=10**9, num_envs=eval_envs)
     else:  # the counted evaluation without the callback it needs
         config.evaluation(
             evaluation_interval=10**9,
@@ -80,6 +82,38 @@ def test_counted_evaluation_is_not_biased_towards_short_episodes(ray_session):
         assert results["num_episodes"] == 20
         assert results["episode_len_mean"] == pytest.approx((12 * 2 + 8 * 20) / 20)
     algo.stop()
+
+
+def test_counted_evaluation_runs_one_env_per_episode_by_default(ray_session):
+    # 20 envs, of which 0-3, 8-11 and 16-19 are fast: one episode each, every env's first.
+    algo = fast_or_slow_algo(counted=True, eval_envs=None)
+    assert algo.eval_env_runner.num_envs == 20
+    results = algo.evaluate()["env_runners"]
+    assert results["num_episodes"] == 20
+    assert results["episode_return_mean"] == pytest.approx(12 / 20)
+    assert results["episode_len_mean"] == pytest.approx((12 * 2 + 8 * 20) / 20)
+    algo.stop()
+
+
+def weights_after_training(evaluations_per_iteration: int, eval_envs: int | None) -> dict[str, torch.Tensor]:
+    """SOC's weights after 3 iterations (sampling and learning in this process), evaluated after each."""
+    algo = counted_evaluation(fast_config(), 3, interval=10**9, num_envs=eval_envs).build_algo()
+    for _ in range(3):
+        algo.train()
+        for _ in range(evaluations_per_iteration):
+            algo.evaluate()
+    weights = {name: value.clone() for name, value in algo.get_module().state_dict().items()}
+    algo.stop()
+    return weights
+
+
+def test_evaluation_leaves_the_training_weights_unchanged(ray_session):
+    # The EnvRunner and the Learner draw from this process's torch generator, as the evaluation does.
+    unevaluated = weights_after_training(0, eval_envs=None)
+    for evaluated in (weights_after_training(1, eval_envs=None), weights_after_training(2, eval_envs=1)):
+        assert evaluated.keys() == unevaluated.keys()
+        for name, value in unevaluated.items():
+            assert torch.equal(evaluated[name], value), name
 
 
 def test_counted_evaluation_refuses_a_runner_without_its_callback(ray_session):
@@ -113,3 +147,4 @@ def test_experiment_trials_evaluate_by_counted_episodes():
     config = build_algorithm_config(trial, resources={}, eval_episodes=20)
     assert config.custom_evaluation_function is unbiased_episode_evaluation
     assert config.evaluation_config["callbacks_on_episode_end"] is record_episode_end
+    assert config.evaluation_config["num_envs_per_env_runner"] == 20
