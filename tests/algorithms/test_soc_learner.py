@@ -7,6 +7,7 @@ import math
 import pytest
 import torch
 from ray.rllib.core.columns import Columns
+from ray.rllib.core.learner.torch.torch_learner import TorchLearner
 from test_soc_module import MINIGRID, batched_initial_state, build_module
 
 from soc_rllib import OCConfig, SOCConfig
@@ -381,3 +382,29 @@ def test_a_network_reset_keeps_a_frozen_w_p_and_redraws_a_trained_one():
 def test_validate_refuses_a_negative_selection_lr_and_one_without_mechanisms(config, message):
     with pytest.raises(ValueError, match=message):
         config.environment(MINIGRID).validate()
+
+
+def _twin_learners():
+    """Two SOC Learners with the same weights and optimiser states."""
+    learners = []
+    for _ in range(2):
+        torch.manual_seed(0)
+        learners.append(SOCConfig().environment(MINIGRID).build_learner(env=make_env(MINIGRID)))
+    return learners
+
+
+@pytest.mark.parametrize("poison", [None, float("nan"), float("inf")])
+def test_one_finiteness_check_steps_as_rllibs_apply_gradients(poison):
+    ours, rllibs = _twin_learners()
+    generator = torch.Generator().manual_seed(1)
+    for step in range(3):
+        grads = [torch.randn(param.shape, generator=generator) for param in ours._params.values()]
+        if poison is not None and step == 1:
+            grads[0].view(-1)[0] = poison  # RLlib zeroes it and steps on the rest
+        ours.apply_gradients({pid: grad.clone() for pid, grad in zip(ours._params, grads, strict=True)})
+        TorchLearner.apply_gradients(
+            rllibs, {pid: grad.clone() for pid, grad in zip(rllibs._params, grads, strict=True)}
+        )
+    for param, twin in zip(ours._params.values(), rllibs._params.values(), strict=True):
+        assert torch.isfinite(param).all()
+        assert torch.equal(param, twin)

@@ -493,6 +493,27 @@ class SOCTorchLearner(TorchLearner):
             )
 
     @override(TorchLearner)
+    def apply_gradients(self, gradients_dict: dict[str, torch.Tensor]) -> None:
+        """RLlib's step, with one finiteness check over every gradient when all are finite.
+
+        RLlib checks each gradient on its own, twice, each check a host sync: 84 of them for SOC's 42
+        parameters, about 1.2 ms of an update against 0.1 ms for one ``_foreach_norm``. A gradient with a
+        nan or inf (or a norm too large for its dtype) takes RLlib's own path, which zeroes the bad entries.
+        """
+        grads = [grad for grad in gradients_dict.values() if grad is not None]
+        if self._lr_scheduler_classes is not None or self._grad_scalers is not None or not grads:
+            super().apply_gradients(gradients_dict)
+            return
+        if not bool(torch.isfinite(torch.stack(torch._foreach_norm(grads))).all()):
+            super().apply_gradients(gradients_dict)
+            return
+        for param_id, grad in gradients_dict.items():
+            self._params[param_id].grad = grad
+        for module_id, optimizer_names in self._module_optimizers.items():
+            for optimizer_name in optimizer_names:
+                self.get_optimizer(module_id, optimizer_name).step()
+
+    @override(TorchLearner)
     def compute_loss_for_module(
         self, *, module_id: str, config, batch: dict[str, Any], fwd_out: dict[str, torch.Tensor]
     ) -> torch.Tensor:
