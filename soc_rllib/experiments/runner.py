@@ -543,6 +543,8 @@ def _new_tuner(spec: ExperimentSpec, trainable, storage_path: str, verbose: int,
             scheduler=scheduler,
             max_concurrent_trials=spec.max_concurrent_trials,
             trial_dirname_creator=_trial_dirname,
+            # A trial process trains the next trial with the same resources: no second import of torch and RLlib.
+            reuse_actors=True,
         ),
         run_config=tune.RunConfig(
             name=spec.name,
