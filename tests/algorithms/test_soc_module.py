@@ -9,6 +9,7 @@ from ray.rllib.core import DEFAULT_MODULE_ID
 from ray.rllib.core.columns import Columns
 from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
+from ray.rllib.core.rl_module.torch.torch_rl_module import TorchRLModule
 from ray.rllib.env.single_agent_episode import SingleAgentEpisode
 
 from soc_rllib import OCConfig, SOCConfig
@@ -60,6 +61,32 @@ def test_acting_records_no_autograd_graph_even_where_gradients_are_on(config_cls
         for out in (module.forward_exploration(batch), module.forward_inference(batch)):
             tensors = [out[Columns.ACTIONS], out[BETA], *out[Columns.STATE_OUT].values()]
             assert not any(tensor.requires_grad for tensor in tensors)
+
+
+MODE_DEPENDENT_LAYERS = (torch.nn.modules.dropout._DropoutNd, torch.nn.modules.batchnorm._NormBase)
+
+
+@pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])
+def test_acting_without_rllibs_eval_round_trip_acts_as_rllibs_forward(config_cls):
+    # Acting skips RLlib's eval()/train() around each call, which is right only while no layer reads the mode.
+    module = build_module(config_cls, "MiniGrid-DoorKey-6x6-v0", fused_lstm=True)
+    assert not [layer for layer in module.modules() if isinstance(layer, MODE_DEPENDENT_LAYERS)]
+    batch = {Columns.OBS: torch.rand(4, 1, 7, 7, 3) * 10, Columns.STATE_IN: batched_initial_state(module, 4)}
+    for ours, rllibs in (
+        (module.forward_exploration, TorchRLModule.forward_exploration),
+        (module.forward_inference, TorchRLModule.forward_inference),
+    ):
+        torch.manual_seed(3)
+        out = ours(batch)
+        torch.manual_seed(3)
+        expected = rllibs(module, batch)
+        assert module.training  # left as it was
+        assert out.keys() == expected.keys()
+        for key, value in expected.items():
+            if isinstance(value, dict):
+                assert all(torch.equal(out[key][name], part) for name, part in value.items()), key
+            else:
+                assert torch.equal(out[key], value), key
 
 
 @pytest.mark.parametrize("config_cls", [SOCConfig, OCConfig])

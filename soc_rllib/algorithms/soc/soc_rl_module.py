@@ -218,6 +218,20 @@ class SOCTorchRLModule(TorchRLModule, TargetNetworkAPI, InferenceOnlyAPI):
     # ------------------------------------------------------------------ acting
 
     @override(TorchRLModule)
+    def forward_exploration(self, batch: dict[str, Any], **kwargs) -> dict[str, Any]:
+        """RLlib's, less its ``eval()`` and ``train()`` over every submodule around each call.
+
+        No layer here acts differently in eval mode (no dropout, no batch norm: tested), and the round trip
+        over the module's 31 submodules took 0.18-0.23 ms of each 4-9 ms acting call of 8 envs.
+        """
+        return self._forward_exploration(batch, **kwargs)
+
+    @override(TorchRLModule)
+    def forward_inference(self, batch: dict[str, Any], **kwargs) -> dict[str, Any]:
+        """RLlib's, less the same round trip as :meth:`forward_exploration`."""
+        return self._forward_inference(batch, **kwargs)
+
+    @override(TorchRLModule)
     def _forward_inference(self, batch: dict[str, Any], **kwargs) -> dict[str, Any]:
         return self._act(batch, explore=False)
 
