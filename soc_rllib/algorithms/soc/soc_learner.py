@@ -501,10 +501,8 @@ class SOCTorchLearner(TorchLearner):
         nan or inf (or a norm too large for its dtype) takes RLlib's own path, which zeroes the bad entries.
         """
         grads = [grad for grad in gradients_dict.values() if grad is not None]
-        if self._lr_scheduler_classes is not None or self._grad_scalers is not None or not grads:
-            super().apply_gradients(gradients_dict)
-            return
-        if not bool(torch.isfinite(torch.stack(torch._foreach_norm(grads))).all()):
+        plain_steps = self._lr_scheduler_classes is None and self._grad_scalers is None and grads
+        if not plain_steps or not bool(torch.isfinite(torch.stack(torch._foreach_norm(grads))).all()):
             super().apply_gradients(gradients_dict)
             return
         for param_id, grad in gradients_dict.items():
